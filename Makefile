@@ -1,6 +1,6 @@
 # Two commands set everything up from a fresh machine (see README.md):
 #   make book   build the book (HTML in _build/html)
-#   make test   unit tests + nbval over book/ + the browser test
+#   make test   unit tests + etmpc's docstring examples + nbval over book/ + the browser test
 # Both create .venv if missing and install the pinned requirements and etmpc.
 
 PYTHON ?= python3
@@ -28,10 +28,10 @@ book-strict: $(STAMP)
 
 # The whole suite. The browser test reads _build/html, so the book is built first.
 test: book
-	$(PY) -m pytest tests book --nbval --nbval-current-env --nbval-cell-timeout=600 -q -rs
+	$(PY) -m pytest tests etmpc book --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=600 -q -rs
 
 unit: $(STAMP)
-	$(PY) -m pytest tests -q --ignore=tests/test_browser.py
+	$(PY) -m pytest tests etmpc --doctest-modules -q --ignore=tests/test_browser.py
 
 nbval: $(STAMP)
 	$(PY) -m pytest book --nbval --nbval-current-env --nbval-cell-timeout=600 -q

@@ -15,12 +15,17 @@ import argparse
 
 import numpy as np
 
-from etmpc import models
-from etmpc.costs import QuadraticStageCost, QuadraticTerminalCost
-from etmpc.nmpc import NMPCSettings, NonlinearMPC, available_solvers
-from etmpc.simulate import simulate
-from etmpc.terminal import terminal_ingredients
-from etmpc.triggering import PeriodicTrigger
+from etmpc import (
+    NMPCSettings,
+    NonlinearMPC,
+    PeriodicTrigger,
+    QuadraticStageCost,
+    QuadraticTerminalCost,
+    available_solvers,
+    models,
+    simulate,
+    terminal_ingredients,
+)
 
 
 def arm_problem():

@@ -18,81 +18,19 @@ import control
 import numpy as np
 import scipy.linalg
 
+from ._validation import as_matrix, check_psd, check_symmetric, lti_matrices
+from .errors import ResidualError
+
 __all__ = [
     "LQRSolution",
     "ResidualError",
-    "as_matrix",
-    "check_psd",
     "check_stabilizable",
     "dare",
     "dlqr",
     "dlyap",
+    "python_control_dlqr",
     "spectral_radius",
 ]
-
-
-class ResidualError(RuntimeError):
-    """A matrix-equation solve left a residual above its tolerance."""
-
-
-def as_matrix(name: str, value, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
-    """Return ``value`` as a finite 2-D float array, checking its shape.
-
-    Parameters
-    ----------
-    name : str
-        The argument's name, used in error messages.
-    value : array_like
-        The matrix.
-    shape : tuple, optional
-        Expected shape; ``None`` entries are free.
-
-    Raises
-    ------
-    ValueError
-        Naming ``name``, if ``value`` is not 2-D, not finite, or has the wrong shape.
-    """
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must be a 2-D matrix, got an array of shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} has non-finite entries")
-    if shape is not None:
-        for axis, (want, got) in enumerate(zip(shape, arr.shape)):
-            if want is not None and want != got:
-                raise ValueError(f"{name} must have shape {shape} (None = any), got {arr.shape}")
-    return arr
-
-
-def _check_symmetric(name: str, M: np.ndarray, tol: float = 1e-10) -> None:
-    if M.shape[0] != M.shape[1]:
-        raise ValueError(f"{name} must be square, got shape {M.shape}")
-    scale = max(1.0, float(np.max(np.abs(M))))
-    if np.max(np.abs(M - M.T)) > tol * scale:
-        raise ValueError(f"{name} must be symmetric; symmetrise it with ({name} + {name}.T)/2")
-
-
-def check_psd(name: str, M: np.ndarray, *, definite: bool = False, tol: float = 1e-12) -> None:
-    """Raise ``ValueError`` unless ``M`` is symmetric positive semidefinite (or definite).
-
-    The test is on the eigenvalues, relative to the largest magnitude, with
-    tolerance ``tol``.
-    """
-    _check_symmetric(name, M)
-    eig = np.linalg.eigvalsh((M + M.T) / 2)
-    scale = float(np.max(np.abs(eig))) if eig.size else 0.0
-    if scale == 0.0:
-        if definite:
-            raise ValueError(f"{name} must be positive definite; it is the zero matrix")
-        return
-    if definite and eig.min() <= tol * scale:
-        raise ValueError(
-            f"{name} must be positive definite; its smallest eigenvalue is {eig.min():.3g}"
-        )
-    if eig.min() < -tol * scale:
-        raise ValueError(
-            f"{name} must be positive semidefinite; it has eigenvalue {eig.min():.3g} < 0 (indefinite)"
-        )
 
 
 def spectral_radius(M: np.ndarray) -> float:
@@ -167,7 +105,7 @@ def dlyap(A, Q, *, rtol: float = 1e-8) -> np.ndarray:
     _square("A", A)
     n = A.shape[0]
     Q = as_matrix("Q", Q, (n, n))
-    _check_symmetric("Q", Q)
+    check_symmetric("Q", Q)
     rho = spectral_radius(A)
     if rho >= 1:
         raise ValueError(f"A must be Schur (spectral radius < 1) for dlyap; it is {rho:.4g}")
@@ -240,12 +178,8 @@ def dare(A, B, Q, R, *, rtol: float = 1e-8) -> np.ndarray:
 
 
 def _check_lq_data(A, B, Q, R):
-    A = as_matrix("A", A)
-    n = A.shape[0]
-    if A.shape != (n, n):
-        raise ValueError(f"A must be square, got shape {A.shape}")
-    B = as_matrix("B", B, (n, None))
-    m = B.shape[1]
+    A, B = lti_matrices(A, B)
+    n, m = B.shape
     Q = as_matrix("Q", Q, (n, n))
     R = as_matrix("R", R, (m, m))
     check_psd("Q", Q)

@@ -13,12 +13,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc.costs import QuadraticStageCost, QuadraticTerminalCost
-from etmpc.linalg import dlqr
-from etmpc.nmpc import NMPCSettings, NonlinearMPC
-from etmpc.simulate import simulate
-from etmpc.theory import L_Z as L_Z_of
-from etmpc.triggering import CostDecreaseTrigger
+from etmpc import QuadraticStageCost, QuadraticTerminalCost
+from etmpc import dlqr
+from etmpc import NMPCSettings, NonlinearMPC
+from etmpc import simulate
+from etmpc import L_Z as L_Z_of
+from etmpc import CostDecreaseTrigger
 
 LZ = (4.0, 2.0, 1.0)
 
@@ -277,7 +277,7 @@ def test_disturbed_run_triggers_earlier_and_obeys_the_rule(setup):
 
 def test_predicted_states_budget_uses_the_plan():
     """states='predicted' (default): the sums use ||x^(k_i+l | k_i)|| from the plan, not the measured states."""
-    from etmpc.plan import Plan
+    from etmpc import Plan
 
     ref = np.array([vec(2.0), vec(1.0), vec(0.5), vec(0.25)])
     plan = Plan(inputs=np.zeros((3, 1)), reference=ref, hold=False)

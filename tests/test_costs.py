@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc.costs import QuadraticStageCost, QuadraticTerminalCost
+from etmpc import QuadraticStageCost, QuadraticTerminalCost
 
 Q = np.array([[3.0, 0.5, 0.0], [0.5, 4.0, 0.2], [0.0, 0.2, 0.05]])
 R = np.diag([0.9, 1.0])

@@ -6,10 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc.costs import QuadraticStageCost, QuadraticTerminalCost
-from etmpc.feasible import FeasibleSequence, feasible_sequence
-from etmpc.nmpc import NMPCSettings, NonlinearMPC
-from etmpc.terminal import terminal_ingredients
+from etmpc import QuadraticStageCost, QuadraticTerminalCost
+from etmpc import FeasibleSequence, feasible_sequence
+from etmpc import NMPCSettings, NonlinearMPC
+from etmpc import terminal_ingredients
 
 A = np.array([[1.0, 0.1], [0.0, 1.0]])
 B = np.array([[0.005], [0.1]])
@@ -107,7 +107,7 @@ def test_lemma3_nominal_cost_decrease(terminal, solution, m):
 
 def test_lemma3_linear_lqr_terminal_is_equality():
     """Unconstrained linear MPC with the LQR terminal cost: (3.6) holds with equality, so does Lemma 3 at e = 0."""
-    from etmpc.linalg import dlqr
+    from etmpc import dlqr
 
     lqr = dlqr(A, B, Q, R)
     V = QuadraticTerminalCost(lqr.P)
@@ -139,7 +139,7 @@ def test_lemma3_bound_with_error(terminal, solution, m, e):
     prediction; L_c, L_V are the exact constants on sets containing both the optimal
     and the feasible trajectories, L_f = ||A||.
     """
-    from etmpc.theory import L_Z
+    from etmpc import L_Z
 
     U, X = solution.inputs, solution.states
     N = U.shape[0]

@@ -133,7 +133,7 @@ def test_find_ledger_dir_from_book_and_root(monkeypatch):
 
 
 def test_fmt_small():
-    from etmpc.report import fmt_small
+    from etmpc import fmt_small
 
     assert fmt_small(3.2e-5) == "3.2e-05"
     assert fmt_small(-8.5e-20) == "< 1e-12"

@@ -10,8 +10,8 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from etmpc import linalg, models
-from etmpc.linalg import dare, dlqr, dlyap, python_control_dlqr, spectral_radius
+from etmpc import _validation, linalg, models
+from etmpc import dare, dlqr, dlyap, python_control_dlqr, spectral_radius
 
 
 def dare_residual(A, B, Q, R, P):
@@ -281,24 +281,24 @@ def test_non_finite(func, name, bad):
 
 def test_as_matrix_shape_message():
     with pytest.raises(ValueError, match="foo must have shape"):
-        linalg.as_matrix("foo", np.eye(2), (3, None))
+        _validation.as_matrix("foo", np.eye(2), (3, None))
     with pytest.raises(ValueError, match="foo must be a 2-D matrix"):
-        linalg.as_matrix("foo", [1.0, 2.0])
-    out = linalg.as_matrix("foo", [[1, 2]], (1, None))
+        _validation.as_matrix("foo", [1.0, 2.0])
+    out = _validation.as_matrix("foo", [[1, 2]], (1, None))
     assert out.dtype == float and out.shape == (1, 2)
 
 
 def test_check_psd():
-    linalg.check_psd("M", np.diag([1.0, 0.0]))
+    _validation.check_psd("M", np.diag([1.0, 0.0]))
     with pytest.raises(ValueError, match="positive definite"):
-        linalg.check_psd("M", np.diag([1.0, 0.0]), definite=True)
+        _validation.check_psd("M", np.diag([1.0, 0.0]), definite=True)
     with pytest.raises(ValueError, match="M must be square"):
-        linalg.check_psd("M", np.ones((2, 3)))
+        _validation.check_psd("M", np.ones((2, 3)))
 
 
 def test_check_psd_is_scale_invariant():
     with pytest.raises(ValueError, match="indefinite"):
-        linalg.check_psd("Q", 1e-13 * np.diag([1.0, -1.0]))
+        _validation.check_psd("Q", 1e-13 * np.diag([1.0, -1.0]))
 
 
 def test_spectral_radius():

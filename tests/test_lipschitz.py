@@ -8,8 +8,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc.lipschitz import LipschitzEstimate, jacobian_lipschitz, pairwise_lipschitz, sample_box
-from etmpc.models import ManipulatorParams, manipulator_dynamics, rk4, unicycle_step
+from etmpc import LipschitzEstimate, jacobian_lipschitz, pairwise_lipschitz, sample_box
+from etmpc import ManipulatorParams, manipulator_dynamics, rk4, unicycle_step
 
 
 def test_sample_box_has_centre_corners_and_is_deterministic():

@@ -6,11 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc import costs, lipschitz, models, theory
-from etmpc.disturbances import uniform_box, uniform_disk
-from etmpc.plan import Plan
-from etmpc.simulate import simulate
-from etmpc.triggering import RelativeErrorTrigger
+from etmpc import QuadraticTerminalCost, models, pairwise_lipschitz, theory
+from etmpc import uniform_box, uniform_disk
+from etmpc import Plan
+from etmpc import simulate
+from etmpc import RelativeErrorTrigger
 
 
 def test_uniform_box_and_disk_are_bounded_and_seeded():
@@ -64,12 +64,12 @@ def test_pairwise_lipschitz_vary_restricts_to_x():
     # f(x, u) = x + 10 u: the constant in x is 1, jointly it is ~10
     f = lambda z: np.array([z[0] + 10 * z[1]])
     lo, hi = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
-    assert lipschitz.pairwise_lipschitz(f, lo, hi, vary=slice(0, 1)) == pytest.approx(1.0)
-    assert lipschitz.pairwise_lipschitz(f, lo, hi) > 5
+    assert pairwise_lipschitz(f, lo, hi, vary=slice(0, 1)) == pytest.approx(1.0)
+    assert pairwise_lipschitz(f, lo, hi) > 5
 
 
 def test_terminal_cost_lipschitz_on_ball():
-    V = costs.QuadraticTerminalCost(np.diag([1.0, 4.0]))
+    V = QuadraticTerminalCost(np.diag([1.0, 4.0]))
     assert V.lipschitz_on_ball(2.0) == pytest.approx(16.0)
     rng = np.random.default_rng(0)
     for _ in range(200):
@@ -80,7 +80,7 @@ def test_terminal_cost_lipschitz_on_ball():
 
 def test_lti_iss_gains_norm_option():
     ex = models.example_2_40()
-    from etmpc.linalg import dlqr
+    from etmpc import dlqr
 
     s = dlqr(ex.A, ex.B, ex.Q, ex.R)
     Acl = ex.A + ex.B @ s.K
@@ -101,8 +101,8 @@ def test_error_recorded_at_forced_update():
 
 
 def test_chapter2_checks():
-    from etmpc.checks import boundary_decrease_ratio, check_lti_iss_gains, worst_error_bound_ratio
-    from etmpc.linalg import dlqr
+    from etmpc import boundary_decrease_ratio, check_lti_iss_gains, worst_error_bound_ratio
+    from etmpc import dlqr
 
     ex = models.example_2_40()
     s = dlqr(ex.A, ex.B, ex.Q, ex.R)

@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc.models import ManipulatorParams, manipulator_dynamics, rk4, unicycle_step
+from etmpc import ManipulatorParams, manipulator_dynamics, rk4, unicycle_step
 
 P = ManipulatorParams()
 
@@ -197,7 +197,7 @@ def test_rk4_holds_the_input_and_works_on_casadi():
 
 
 def test_linearize_and_state_jacobian():
-    from etmpc.models import linearize, state_jacobian
+    from etmpc import linearize, state_jacobian
 
     A = np.array([[1.0, 0.1], [-0.2, 0.9]])
     B = np.array([[0.0], [0.1]])

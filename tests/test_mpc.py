@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from etmpc import models
-from etmpc.estimates import MPCISSConstants, estimate_mpc_iss_constants
-from etmpc.linalg import dlqr, dlyap
-from etmpc.mpc import LinearMPC, MPCSolution, MPCSolveError
-from etmpc.simulate import simulate
-from etmpc.triggering import PeriodicTrigger, RelativeErrorTrigger
+from etmpc import MPCISSConstants, estimate_mpc_iss_constants
+from etmpc import dlqr, dlyap
+from etmpc import LinearMPC, MPCSolution
+from etmpc import SolveError as MPCSolveError
+from etmpc import simulate
+from etmpc import PeriodicTrigger, RelativeErrorTrigger
 
 SC = models.stable_constrained_example()
 SC_P = dlyap(SC.A, SC.Q)
@@ -325,7 +326,7 @@ def test_estimates_validation():
 
 def test_lyapunov_terminal_mpc_factory():
     from etmpc import linalg, models
-    from etmpc.mpc import lyapunov_terminal_mpc
+    from etmpc import lyapunov_terminal_mpc
 
     ex = models.stable_constrained_example()
     mpc = lyapunov_terminal_mpc(ex.A, ex.B, ex.Q, ex.R, ex.N, ex.u_max)

@@ -7,16 +7,11 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from etmpc.nmpc import (
-    NMPCSettings,
-    NMPCSolution,
-    NMPCSolveError,
-    NonlinearMPC,
-    available_solvers,
-)
-from etmpc.plan import Plan
-from etmpc.simulate import simulate
-from etmpc.triggering import SelfTrigger
+from etmpc import NMPCSettings, NMPCSolution, NonlinearMPC, available_solvers
+from etmpc import SolveError as NMPCSolveError
+from etmpc import Plan
+from etmpc import simulate
+from etmpc import SelfTrigger
 
 # A linear system written as CasADi expressions (test 1, 5, 6)
 A = np.array([[1.0, 0.1], [0.0, 1.0]])

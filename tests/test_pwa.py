@@ -10,8 +10,9 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from etmpc.mpc import MPCSolveError
-from etmpc.pwa import (
+from etmpc import SolveError as MPCSolveError
+from etmpc import (
+    pwa_trigger,
     PWAMPC,
     PWAMPCSolution,
     PWASystem,
@@ -20,8 +21,8 @@ from etmpc.pwa import (
     pwa_trigger_constants,
     tightening_radii,
 )
-from etmpc.simulate import simulate
-from etmpc.triggering import CostDecreaseTrigger, PeriodicTrigger
+from etmpc import simulate
+from etmpc import CostDecreaseTrigger, PeriodicTrigger
 
 EX = bemporad_morari_pwa()
 S = EX.system
@@ -274,7 +275,7 @@ def test_solver_is_quiet_in_a_fresh_process():
     """HiGHS's once-per-process banner must not reach stdout either."""
     code = (
         "import numpy as np\n"
-        "from etmpc.pwa import PWAMPC, bemporad_morari_pwa\n"
+        "from etmpc import PWAMPC, bemporad_morari_pwa\n"
         "ex = bemporad_morari_pwa()\n"
         "m = PWAMPC(ex.system, np.eye(2), np.eye(1), 3, norm=1, u_bounds=ex.u_bounds, x_bounds=ex.x_bounds)\n"
         "m.solve([-5.0, 5.0])\n"
@@ -309,7 +310,7 @@ def test_closed_loop_converges(mpcs, p):
 
 def test_event_triggered_closed_loop_with_rule_343(mpcs):
     k = pwa_trigger_constants(S, Q, P, 5, norm=1)
-    rule = k.rule(sigma=0.5)
+    rule = pwa_trigger(k, sigma=0.5)
     assert isinstance(rule, CostDecreaseTrigger)
     res = simulate(S.step, mpcs[(5, 1)].controller(), rule, [-5.0, 5.0], 30)
     assert np.linalg.norm(res.x[-1]) < 1e-2

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from etmpc.sets import ball_minus_ball, box_minus_ball, box_minus_box, lipschitz_margin, polytope_minus_ball
+from etmpc import ball_minus_ball, box_minus_ball, box_minus_box, lipschitz_margin, polytope_minus_ball
 
 
 def circle(r: float, n: int) -> np.ndarray:

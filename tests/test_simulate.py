@@ -8,10 +8,10 @@ import pytest
 from matplotlib.figure import Figure
 
 from etmpc import models
-from etmpc.linalg import dlqr
-from etmpc.plan import Plan
-from etmpc.simulate import Agent, ClosedLoopResult, simulate, simulate_decentralized, state_feedback
-from etmpc.triggering import PeriodicTrigger, RelativeErrorTrigger, SelfTrigger
+from etmpc import dlqr
+from etmpc import Plan
+from etmpc import Agent, ClosedLoopResult, simulate, simulate_decentralized, state_feedback
+from etmpc import PeriodicTrigger, RelativeErrorTrigger, SelfTrigger
 
 A = np.array([[1.0, 0.1], [0.0, 1.0]])
 B = np.array([[0.005], [0.1]])
@@ -274,7 +274,7 @@ def test_non_finite_x0(x0):
 
 @pytest.mark.parametrize("steps", [0, -3, 2.5, "10"])
 def test_bad_steps(steps):
-    with pytest.raises(ValueError, match="steps"):
+    with pytest.raises((TypeError, ValueError), match="steps"):
         simulate(plant, state_feedback(K), PeriodicTrigger(1), X0, steps)
 
 

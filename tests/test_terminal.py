@@ -11,10 +11,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc.costs import QuadraticStageCost, QuadraticTerminalCost
-from etmpc.linalg import dlqr
-from etmpc.models import ManipulatorParams, manipulator_dynamics, rk4
-from etmpc.terminal import TerminalIngredients, sample_ellipsoid, terminal_ingredients
+from etmpc import QuadraticStageCost, QuadraticTerminalCost
+from etmpc import dlqr
+from etmpc import ManipulatorParams, manipulator_dynamics, rk4
+from etmpc import TerminalIngredients, sample_ellipsoid, terminal_ingredients
 
 # ------------------------------------------------------------------ sample_ellipsoid
 

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from etmpc import models, theory
-from etmpc.linalg import dlqr, dlyap
-from etmpc.simulate import simulate, state_feedback
-from etmpc.triggering import LyapunovLineTrigger, PeriodicTrigger, RelativeErrorTrigger
+from etmpc import _validation, models, theory
+from etmpc import dlqr, dlyap
+from etmpc import simulate, state_feedback
+from etmpc import LyapunovLineTrigger, PeriodicTrigger, RelativeErrorTrigger
 
 # ----------------------------------------------------------------- shared systems
 
@@ -624,9 +624,9 @@ def test_first_step_error_ratio_range(system):
 @pytest.mark.parametrize("sigma", [0, 1, -0.1, 1.5, float("nan"), float("inf")])
 def test_check_sigma_rejects(sigma):
     with pytest.raises(ValueError, match="sigma"):
-        theory.check_sigma(sigma)
+        _validation.check_sigma(sigma)
 
 
 def test_check_sigma_accepts():
-    assert theory.check_sigma(0.5) == 0.5
-    assert isinstance(theory.check_sigma(np.float32(0.25)), float)
+    assert _validation.check_sigma(0.5) == 0.5
+    assert isinstance(_validation.check_sigma(np.float32(0.25)), float)

@@ -8,9 +8,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from etmpc.lipschitz import jacobian_lipschitz
-from etmpc.models import ManipulatorParams, manipulator_dynamics, rk4
-from etmpc.theory import L_Z, _geom, feasibility_error_bound, prediction_error_bound
+from etmpc import jacobian_lipschitz
+from etmpc import ManipulatorParams, manipulator_dynamics, rk4
+from etmpc import L_Z, feasibility_error_bound, prediction_error_bound
+from etmpc.theory._common import _geom
 
 
 # ------------------------------------------------------------------ _geom

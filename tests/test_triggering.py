@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from etmpc import models, theory
-from etmpc.linalg import dlqr
-from etmpc.simulate import simulate, state_feedback
-from etmpc.triggering import (
+from etmpc import dlqr
+from etmpc import simulate, state_feedback
+from etmpc import (
     LyapunovLineTrigger,
     PeriodicTrigger,
     RelativeErrorTrigger,
@@ -49,7 +49,8 @@ def gaussian(scale):
 
 @pytest.mark.parametrize("bad", [0, -1, 1.5, 2.0, "3", None])
 def test_periodic_validation(bad):
-    with pytest.raises(ValueError, match="period"):
+    # wrong kind (str, None) -> TypeError, wrong value -> ValueError (etmpc._validation)
+    with pytest.raises((TypeError, ValueError), match="period"):
         PeriodicTrigger(bad)
 
 

@@ -25,7 +25,7 @@ form (decision variables ``X = [x_0 .. x_N]`` and ``U = [u_0 .. u_{N-1}]``):
 * ``X_f = {x : s(x) <= level}``, the level (``alpha_v`` of Assumption 5) being a
   parameter too.
 
-The terminal cost sits on ``x_N`` (``X[:, N]``), as in :mod:`etmpc.mpc`.
+The terminal cost sits on ``x_N`` (``X[:, N]``), as in :mod:`etmpc.control.linear`.
 The variables are stored stage by stage (``x_0, u_0, x_1, u_1, .., x_N``) and the
 constraints likewise (for each stage the shooting gap ``x_{j+1} - f(x_j, u_j)``
 first, then the stage's path constraints), which is the layout the
@@ -34,90 +34,19 @@ structure-exploiting solver ``fatrop`` detects automatically.
 
 from __future__ import annotations
 
-import copy
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import casadi as ca
 import numpy as np
 
-from .plan import Plan
-from .sets import box_bounds
+from .._validation import box_bounds, positive_int
+from ..errors import SolveError
+from ._casadi_options import _IPOPT_OK, NMPCSettings, _solver_options
+from .base import Plan
 
-__all__ = ["NMPCSettings", "NMPCSolution", "NMPCSolveError", "NonlinearMPC", "available_solvers"]
-
-_SOLVERS = ("ipopt", "sqpmethod", "fatrop")
-_IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-
-
-def available_solvers() -> tuple[str, ...]:
-    """The solvers of :class:`NMPCSettings` this CasADi build provides."""
-    return tuple(s for s in _SOLVERS if ca.has_nlpsol(s))
-
-
-class NMPCSolveError(RuntimeError):
-    """The OCP was infeasible or the solver failed.
-
-    The message names the state, the step ``k`` and the solver status; they are
-    also kept as the attributes ``x``, ``k``, ``status`` and ``iterations``.
-    """
-
-    def __init__(self, message: str, *, x: np.ndarray, k: int | None, status: str, iterations: int | None = None):
-        super().__init__(message)
-        self.x = x
-        self.k = k
-        self.status = status
-        self.iterations = iterations
-
-
-@dataclass(frozen=True)
-class NMPCSettings:
-    """Solver settings of :class:`NonlinearMPC`.
-
-    Attributes
-    ----------
-    solver : str
-        CasADi NLP solver: ``"ipopt"`` (interior point, default),
-        ``"sqpmethod"`` (SQP with the QP solver ``"qrqp"`` unless
-        ``solver_options`` sets ``"qpsol"``) or ``"fatrop"`` (structure-exploiting
-        interior point, if this CasADi build has it; see :func:`available_solvers`).
-    solver_options : dict
-        Options passed to ``casadi.nlpsol``, merged (recursively, dotted keys such
-        as ``"ipopt.tol"`` allowed) over quiet defaults: ``print_time=False`` and
-        ``ipopt.print_level=0``, ``ipopt.sb="yes"`` for ipopt;
-        ``print_header/print_iteration/print_status=False`` and quiet
-        ``qpsol_options`` for sqpmethod; ``fatrop.print_level=0`` for fatrop.
-    warm_start : bool
-        If True, each solve starts from the previous solution shifted by the steps
-        elapsed since it (see :meth:`NonlinearMPC.solve`).
-    max_iter : int or None
-        Iteration limit of the solver (``ipopt.max_iter``, ``max_iter`` or
-        ``fatrop.max_iter``); ``None`` keeps the solver's default. It overrides
-        an iteration limit in ``solver_options``.
-    """
-
-    solver: str = "ipopt"
-    solver_options: dict = field(default_factory=dict)
-    warm_start: bool = True
-    max_iter: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.solver not in _SOLVERS:
-            raise ValueError(f"solver must be one of {_SOLVERS}, got {self.solver!r}")
-        if not ca.has_nlpsol(self.solver):
-            raise ValueError(
-                f"solver {self.solver!r} is not available in this CasADi build "
-                f"(available: {available_solvers()})"
-            )
-        if not isinstance(self.solver_options, dict):
-            raise ValueError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
-        if not isinstance(self.warm_start, (bool, np.bool_)):
-            raise ValueError(f"warm_start must be a bool, got {self.warm_start!r}")
-        if self.max_iter is not None and (
-            isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1
-        ):
-            raise ValueError(f"max_iter must be a positive integer or None, got {self.max_iter!r}")
+__all__ = ["NMPCSolution", "NonlinearMPC"]
 
 
 @dataclass(frozen=True)
@@ -155,17 +84,6 @@ class NMPCSolution:
     k: int | None = None
 
 
-# ----------------------------------------------------------------- helpers
-
-
-def _positive_int(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
-
-
 def _as_expr(name: str, value, sym, rows: int | None = None):
     """``value`` (what a user callable returned) as a CasADi column of type ``sym``."""
     if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.dtype == object):
@@ -181,71 +99,6 @@ def _as_expr(name: str, value, sym, rows: int | None = None):
     if rows is not None and expr.shape[0] != rows:
         raise ValueError(f"{name} must return {rows} entr{'y' if rows == 1 else 'ies'}, got shape {expr.shape}")
     return expr
-
-
-def _nest(options: dict) -> dict:
-    """Turn dotted keys (``"ipopt.tol"``) into nested dicts."""
-    out: dict = {}
-    for key, value in options.items():
-        if isinstance(value, dict):
-            value = _nest(value)
-        if isinstance(key, str) and "." in key:
-            head, tail = key.split(".", 1)
-            value = _nest({tail: value})
-            key = head
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def _merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
-
-
-def _solver_options(settings: NMPCSettings, equality: list[bool]) -> dict:
-    user = _nest(settings.solver_options)
-    common = {"print_time": False, "record_time": True, "error_on_fail": False}
-    if settings.solver == "ipopt":
-        opts = _merge(common, {"ipopt": {"print_level": 0, "sb": "yes"}})
-        opts = _merge(opts, user)
-        if settings.max_iter is not None:
-            opts = _merge(opts, {"ipopt": {"max_iter": int(settings.max_iter)}})
-    elif settings.solver == "sqpmethod":
-        qpsol = user.get("qpsol", "qrqp")
-        qp_quiet: dict = {"print_time": False, "error_on_fail": False}
-        if qpsol == "qrqp":
-            qp_quiet.update(print_iter=False, print_header=False, print_info=False)
-        elif qpsol == "osqp":
-            qp_quiet.update(osqp={"verbose": False})
-        elif qpsol == "qpoases":
-            qp_quiet.update(printLevel="none")
-        opts = _merge(common, {
-            "qpsol": qpsol,
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "qpsol_options": qp_quiet,
-        })
-        opts = _merge(opts, user)
-        if settings.max_iter is not None:
-            opts["max_iter"] = int(settings.max_iter)
-    else:  # fatrop
-        opts = _merge(common, {"structure_detection": "auto", "equality": equality, "fatrop": {"print_level": 0}})
-        opts = _merge(opts, user)
-        if settings.max_iter is not None:
-            opts = _merge(opts, {"fatrop": {"max_iter": int(settings.max_iter)}})
-    return opts
-
-
-# ----------------------------------------------------------------- the MPC
 
 
 class NonlinearMPC:
@@ -329,9 +182,9 @@ class NonlinearMPC:
         terminal_level: float | None = None,
         settings: NMPCSettings | None = None,
     ) -> None:
-        self.n = n = _positive_int("n", n)
-        self.m = m = _positive_int("m", m)
-        self.N = N = _positive_int("N", N)
+        self.n = n = positive_int("n", n)
+        self.m = m = positive_int("m", m)
+        self.N = N = positive_int("N", N)
         for name, fn, required in (
             ("f", f, True),
             ("stage_cost", stage_cost, True),
@@ -570,7 +423,7 @@ class NonlinearMPC:
         ValueError
             Bad ``x`` (shape, non-finite), ``k``, ``margins``, ``terminal_level``
             or ``initial_guess``.
-        NMPCSolveError
+        SolveError
             If the solver does not report success (ipopt: ``return_status`` other
             than ``Solve_Succeeded`` / ``Solved_To_Acceptable_Level``); the message
             names the state, ``k`` and the status.
@@ -618,7 +471,7 @@ class NonlinearMPC:
         try:
             res = self._solver(x0=w0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         except RuntimeError as exc:
-            raise NMPCSolveError(
+            raise SolveError(
                 f"NMPC solver {self.settings.solver} raised at x = {np.round(x, 6).tolist()}, k = {k}: {exc}",
                 x=x, k=k, status="exception",
             ) from exc
@@ -632,7 +485,7 @@ class NonlinearMPC:
             success = bool(stats.get("success", False))
         iterations = int(stats.get("iter_count", -1))
         if not success:
-            raise NMPCSolveError(
+            raise SolveError(
                 f"NMPC OCP not solved at x = {np.round(x, 6).tolist()}, k = {k}: "
                 f"{self.settings.solver} status '{status}' after {iterations} iterations",
                 x=x, k=k, status=status, iterations=iterations,

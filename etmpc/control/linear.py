@@ -19,15 +19,12 @@ from typing import Any, Literal
 import cvxpy as cp
 import numpy as np
 
-from .linalg import as_matrix, check_psd
-from .plan import Plan
-from .sets import box_bounds
+from .._validation import as_matrix, box_bounds, check_psd, positive_int
+from ..errors import SolveError
+from ..linalg import dlyap
+from .base import Plan
 
-__all__ = ["LinearMPC", "MPCSolution", "MPCSolveError", "lyapunov_terminal_mpc"]
-
-
-class MPCSolveError(RuntimeError):
-    """The OCP was infeasible or the solver failed; the message names state and status."""
+__all__ = ["LinearMPC", "MPCSolution", "lyapunov_terminal_mpc"]
 
 
 @dataclass(frozen=True)
@@ -53,8 +50,6 @@ class MPCSolution:
     cost: float
     gradient: np.ndarray
     status: str
-
-
 
 
 @dataclass
@@ -107,8 +102,7 @@ class LinearMPC:
         check_psd("R", R)
         P = np.zeros((n, n)) if self.P is None else as_matrix("P", self.P, (n, n))
         check_psd("P", P)
-        if not isinstance(self.N, (int, np.integer)) or self.N < 1:
-            raise ValueError(f"N must be a positive integer, got {self.N!r}")
+        self.N = positive_int("N", self.N)
         self.A, self.B, self.Q, self.R, self.P = A, B, Q, R, P
         self.n, self.m = n, m
         N = int(self.N)
@@ -145,7 +139,7 @@ class LinearMPC:
 
         Raises
         ------
-        MPCSolveError
+        SolveError
             If the status is not optimal (infeasible, unbounded, solver error).
         """
         x = np.asarray(x, dtype=float).reshape(-1)
@@ -156,10 +150,10 @@ class LinearMPC:
         try:
             self.problem.solve(solver=self.solver, **opts)
         except cp.error.SolverError as exc:
-            raise MPCSolveError(f"MPC solver {self.solver} failed at x = {x.tolist()}: {exc}") from exc
+            raise SolveError(f"MPC solver {self.solver} failed at x = {x.tolist()}: {exc}") from exc
         status = self.problem.status
         if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self._U.value is None:
-            raise MPCSolveError(
+            raise SolveError(
                 f"MPC OCP not solved at x = {np.round(x, 6).tolist()}: status '{status}'"
                 + (" (the state is outside the feasible set X_N)" if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) else "")
             )
@@ -211,6 +205,4 @@ def lyapunov_terminal_mpc(A, B, Q, R, N: int, u_max: float, **kwargs) -> LinearM
     ValueError
         If ``A`` is not Schur (then ``u = 0`` has no finite cost).
     """
-    from .linalg import dlyap
-
     return LinearMPC(A, B, Q, R, N, P=dlyap(A, Q), u_bounds=(-u_max, u_max), **kwargs)

@@ -1,15 +1,20 @@
-"""The :class:`Plan` a controller hands to the closed loop (a leaf module).
+"""The one controller interface: the :class:`Plan` a controller hands to the loop,
+the :class:`Solution` of one optimal control problem, and the :class:`Controller`
+protocol with an adapter from any MPC object to it.
 
-Both :mod:`etmpc.mpc` and :mod:`etmpc.simulate` use it, so it lives below both.
+Every MPC class of :mod:`etmpc.control` (``LinearMPC``, ``NonlinearMPC``,
+``PWAMPC``) returns a :class:`Solution` from ``solve`` and raises
+:class:`etmpc.errors.SolveError` when the OCP is not solved.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-__all__ = ["Plan"]
+__all__ = ["Controller", "Plan"]
 
 
 @dataclass(frozen=True)
@@ -67,3 +72,9 @@ class Plan:
     def reference_at(self, j: int) -> np.ndarray:
         """Reference state at ``k_i + j``."""
         return self.reference[min(j, self.reference.shape[0] - 1)]
+
+
+class Controller(Protocol):
+    """A controller: ``controller(x, k) -> Plan``."""
+
+    def __call__(self, x: np.ndarray, k: int) -> Plan: ...

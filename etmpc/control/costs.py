@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linalg import as_matrix, check_psd
+from .._validation import as_matrix, check_psd
 
 __all__ = ["QuadraticStageCost", "QuadraticTerminalCost"]
 

@@ -1,56 +1,32 @@
-"""Figure functions: each takes computed results and returns a ``Figure``.
+"""Figures of one or several closed-loop runs: states, inputs, errors, triggering instants.
 
-No function here changes matplotlib's global settings, and none computes
-anything that a notebook would need to print: the numbers behind a figure come
-from the result objects.
+Each function takes computed results and returns a ``Figure``; none changes
+matplotlib's global settings.
 """
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from .simulate import ClosedLoopResult
+from ._style import LINESTYLES, _stem, _style
+
+if TYPE_CHECKING:  # results come from the loop; plotting only reads them
+    from ..simulate.result import ClosedLoopResult
 
 __all__ = [
     "plot_closed_loop",
-    "plot_cost_comparison",
     "plot_distance",
+    "plot_error_threshold",
     "plot_path",
     "plot_prediction_vs_actual",
     "plot_states",
-    "plot_trigger_instants",
-    "plot_error_threshold",
-    "plot_inter_event_times",
-    "plot_self_trigger",
     "plot_trigger_comparison",
+    "plot_trigger_instants",
 ]
-
-#: Line styles cycled over runs, so that identical runs drawn on top of each other stay visible.
-LINESTYLES = ("-", "--", ":", "-.")
-
-SCHEME_STYLE = {
-    "time-triggered": dict(color="tab:gray", marker="o"),
-    "event-triggered": dict(color="tab:red", marker="x"),
-    "self-triggered": dict(color="tab:blue", marker="+"),
-}
-
-
-def _style(name: str) -> dict:
-    for key, style in SCHEME_STYLE.items():
-        if name.startswith(key):
-            return style
-    return dict(color="tab:green", marker=".")
-
-
-def _stem(ax, k, values, color, label):
-    markerline, stemlines, baseline = ax.stem(k, values, linefmt="-", markerfmt="o", basefmt=" ", label=label)
-    plt.setp(stemlines, color=color, linewidth=1)
-    plt.setp(markerline, color=color, markersize=3)
-    return markerline
 
 
 def plot_closed_loop(result: ClosedLoopResult, *, title: str | None = None,
@@ -105,26 +81,6 @@ def plot_error_threshold(result: ClosedLoopResult, *, title: str = "", threshold
     return fig
 
 
-def plot_self_trigger(y_norm_sq: np.ndarray, f: np.ndarray, D: np.ndarray, *, titles=("", "")) -> Figure:
-    """Fig. 2-2 and 2-3 style: ``||y||^2`` vs ``f = (1+mu^2)||I~y||^2``, and ``D = ||y||^2 - f`` (2.43)."""
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
-    k = np.arange(len(D))
-    _stem(a1, k, y_norm_sq, "tab:red", r"$\|y(k)\|^2$")
-    a1.plot(k, f, color="tab:blue", label=r"$f(k) = (1+\mu^2)\|\tilde I y(k)\|^2$")
-    a1.set_yscale("log")
-    a1.set_ylabel("value")
-    a1.legend(loc="best", fontsize="small")
-    a1.set_title(titles[0])
-    _stem(a2, k, D, "tab:blue", r"$D(k)$ (2.43)")
-    a2.axhline(0, color="k", linewidth=0.8)
-    a2.set_yscale("symlog", linthresh=max(1e-12, float(np.nanmax(np.abs(D))) * 1e-4))
-    a2.set_xlabel("time step $k$")
-    a2.set_ylabel("$D(k)$")
-    a2.legend(loc="best", fontsize="small")
-    a2.set_title(titles[1])
-    return fig
-
-
 def plot_trigger_comparison(results: Sequence[ClosedLoopResult], *, labels: Sequence[str] | None = None,
                             title: str = "", norm_label: str = r"$\|x(k)\|$") -> Figure:
     """``||x(k)||`` and triggering instants of several schemes on one example."""
@@ -145,36 +101,6 @@ def plot_trigger_comparison(results: Sequence[ClosedLoopResult], *, labels: Sequ
     a2.set_xlabel("time step $k$")
     a2.set_title("controller evaluations", fontsize="small")
     fig.suptitle(title)
-    return fig
-
-
-def plot_inter_event_times(x_values: np.ndarray, y_values: np.ndarray, *, xlabel: str, ylabel: str,
-                           marks: dict[str, float] | None = None, title: str = "") -> Figure:
-    """A sweep: e.g. mean inter-event time against the threshold ``mu``; ``marks`` draws vertical lines."""
-    fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
-    ax.plot(x_values, y_values, marker=".", color="tab:red")
-    for i, (lab, v) in enumerate((marks or {}).items()):
-        ax.axvline(v, linestyle="--", color=f"C{i + 1}", label=lab)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    if marks:
-        ax.legend(loc="best", fontsize="small")
-    ax.set_title(title)
-    return fig
-
-
-def plot_distance(results: Sequence[ClosedLoopResult], labels: Sequence[str], *, target=None,
-                  title: str = "", time_unit: str = "steps", colors: Sequence[str] | None = None) -> Figure:
-    """``||x(k) - x_d||`` of several runs (Fig. 3-3 style), log scale."""
-    fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
-    for i, (r, lab) in enumerate(zip(results, labels)):
-        xd = np.zeros(r.x.shape[1]) if target is None else np.asarray(target, float)
-        ax.semilogy(np.arange(r.x.shape[0]), np.linalg.norm(r.x - xd, axis=1), label=lab,
-                    color=None if colors is None else colors[i])
-    ax.set_xlabel(f"time step $k$ [{time_unit}]")
-    ax.set_ylabel(r"dist $= \|x(k) - x_{desired}\|$")
-    ax.legend(fontsize="small")
-    ax.set_title(title)
     return fig
 
 
@@ -216,18 +142,6 @@ def plot_prediction_vs_actual(result: ClosedLoopResult, interval: int, *, state_
     return fig
 
 
-def plot_cost_comparison(k: np.ndarray, feasible: np.ndarray, optimal: np.ndarray, *, title: str = "") -> Figure:
-    """``J^-_N`` of the feasible sequence (3.7) vs the optimal ``J*_N`` at consecutive steps (Fig. 3-2 style)."""
-    fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
-    ax.plot(k, feasible, "k-", marker="s", label=r"feasible $\bar J_N$ (3.7)")
-    ax.plot(k, optimal, color="tab:blue", marker="o", label=r"optimal $J^*_N$")
-    ax.set_xlabel("time step $k$")
-    ax.set_ylabel("cost")
-    ax.legend(fontsize="small")
-    ax.set_title(title)
-    return fig
-
-
 def plot_states(results: Sequence[ClosedLoopResult], labels: Sequence[str], state_labels: Sequence[str], *,
                 dt: float | None = None, title: str = "") -> Figure:
     """Each state against time, one axis per state (Fig. 3-5 style)."""
@@ -259,6 +173,21 @@ def plot_path(results: Sequence[ClosedLoopResult], labels: Sequence[str], *, xla
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize="small")
+    ax.set_title(title)
+    return fig
+
+
+def plot_distance(results: Sequence[ClosedLoopResult], labels: Sequence[str], *, target=None,
+                  title: str = "", time_unit: str = "steps", colors: Sequence[str] | None = None) -> Figure:
+    """``||x(k) - x_d||`` of several runs (Fig. 3-3 style), log scale."""
+    fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
+    for i, (r, lab) in enumerate(zip(results, labels)):
+        xd = np.zeros(r.x.shape[1]) if target is None else np.asarray(target, float)
+        ax.semilogy(np.arange(r.x.shape[0]), np.linalg.norm(r.x - xd, axis=1), label=lab,
+                    color=None if colors is None else colors[i])
+    ax.set_xlabel(f"time step $k$ [{time_unit}]")
+    ax.set_ylabel(r"dist $= \|x(k) - x_{desired}\|$")
     ax.legend(fontsize="small")
     ax.set_title(title)
     return fig

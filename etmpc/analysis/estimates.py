@@ -20,10 +20,12 @@ extreme over the samples, so it is an **estimate**, not a bound:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .mpc import LinearMPC
+if TYPE_CHECKING:  # any controller with solve(x) -> Solution (gradient, cost) will do
+    from ..control.linear import LinearMPC
 
 __all__ = ["MPCISSConstants", "estimate_mpc_iss_constants"]
 

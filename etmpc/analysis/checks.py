@@ -1,4 +1,4 @@
-"""Checks of the thesis's bounds along computed runs and on samples (Chapters 2 and 3).
+"""Checks of Chapter 3's bounds along computed runs (Lemma 1, (3.11), Lemma 3).
 
 Each function takes a :class:`~etmpc.simulate.ClosedLoopResult` and the
 constants, and returns the margins at every step where the bound applies, so a
@@ -8,23 +8,16 @@ notebook can print the worst one. A negative margin means the bound was violated
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
-from .simulate import ClosedLoopResult
-from .theory import prediction_error_bound
+from ..theory.ch03 import prediction_error_bound
 
-__all__ = [
-    "BoundCheck",
-    "ISSGainCheck",
-    "boundary_decrease_ratio",
-    "check_feasibility_bound",
-    "check_lemma1",
-    "check_lemma3",
-    "check_lti_iss_gains",
-    "worst_error_bound_ratio",
-]
+if TYPE_CHECKING:  # results come from the loop above; only their attributes are used
+    from ..simulate.result import ClosedLoopResult
+
+__all__ = ["BoundCheck", "check_feasibility_bound", "check_lemma1", "check_lemma3"]
 
 
 @dataclass(frozen=True)
@@ -99,7 +92,7 @@ def check_lemma3(result: ClosedLoopResult, optimal_cost: Callable[[np.ndarray], 
     printed, ``states="measured"``); see
     :class:`etmpc.triggering.CostDecreaseTrigger`. ``J*_N(k_i)`` is the cost of the plan computed at ``k_i``;
     ``optimal_cost(x)`` must return ``J*_N(x)`` (a verification solve, e.g. a
-    separate :class:`~etmpc.nmpc.NonlinearMPC` instance, so that the run's warm
+    separate :class:`~etmpc.control.NonlinearMPC` instance, so that the run's warm
     start is not disturbed).
     """
     ks, js = _steps(result)
@@ -117,79 +110,3 @@ def check_lemma3(result: ClosedLoopResult, optimal_cost: Callable[[np.ndarray], 
         lower = sum(stage_lower(float(np.linalg.norm(z[l]))) for l in range(m + 1))
         bounds.append(L_Z[m] * result.error_norms[k] - lower)
     return BoundCheck(k=ks, value=np.array(values), bound=np.array(bounds))
-
-
-# ---------------------------------------------------------------- Chapter 2
-
-
-@dataclass(frozen=True)
-class ISSGainCheck:
-    """Result of :func:`check_lti_iss_gains`.
-
-    Attributes
-    ----------
-    identity_error : float
-        ``max |dV - rhs(2.15)| / max |dV|`` over the samples.
-    inequality_holds : bool
-        ``dV <= -alpha ||x||^2 + gamma ||e||^2`` at every sample.
-    n_samples : int
-    """
-
-    identity_error: float
-    inequality_holds: bool
-    n_samples: int
-
-
-def check_lti_iss_gains(A, B, K, P, Q, gains, *, n_samples: int = 2000, seed: int = 0) -> ISSGainCheck:
-    """Check the identity (2.15) and the ISS inequality with ``gains`` on random ``(x, e)``.
-
-    ``x+ = (A+BK)x + BKe``, ``V = x'Px``, ``Q`` the Lyapunov matrix of (2.14).
-    """
-    A, B, K, P, Q = (np.asarray(M, float) for M in (A, B, K, P, Q))
-    rng = np.random.default_rng(seed)
-    n = A.shape[0]
-    xs = rng.normal(size=(n_samples, n))
-    es = rng.normal(size=(n_samples, n)) * rng.uniform(0, 2, size=(n_samples, 1))
-    Acl, BK = A + B @ K, B @ K
-    quad = lambda Z, M, Y: np.einsum("ki,ij,kj->k", Z, M, Y)
-    dV = quad(xs @ Acl.T + es @ BK.T, P, xs @ Acl.T + es @ BK.T) - quad(xs, P, xs)
-    rhs = -quad(xs, Q, xs) + 2 * quad(xs, Acl.T @ P @ BK, es) + quad(es, BK.T @ P @ BK, es)
-    bound = -gains.alpha * np.sum(xs**2, 1) + gains.gamma * np.sum(es**2, 1)
-    scale = float(np.max(np.abs(dV)))
-    return ISSGainCheck(identity_error=float(np.max(np.abs(dV - rhs)) / scale),
-                        inequality_holds=bool(np.all(dV <= bound + 1e-12 * scale)), n_samples=n_samples)
-
-
-def boundary_decrease_ratio(A, B, K, P, gains, mu: float, sigma: float, *, n_states: int = 200,
-                            n_directions: int = 721, seed: int = 1) -> float:
-    """Smallest ratio of the actual decrease of ``V = x'Px`` to the decrease (2.9) guarantees,
-    ``(1 - sigma) alpha ||x||^2``, over errors on the boundary ``||e|| = mu ||x||`` (2.16).
-
-    A value >= 1 means (2.9) holds on the boundary for every sampled direction of ``e``.
-    """
-    A, B, K, P = (np.asarray(M, float) for M in (A, B, K, P))
-    if A.shape[0] != 2:
-        raise ValueError("boundary_decrease_ratio samples directions of e on a circle: it needs n = 2")
-    th = np.linspace(0, 2 * np.pi, n_directions)
-    Acl, BK = A + B @ K, B @ K
-    worst = np.inf
-    for x in np.random.default_rng(seed).normal(size=(n_states, 2)):
-        e = mu * np.linalg.norm(x) * np.stack([np.cos(th), np.sin(th)], 1)
-        xn = (Acl @ x)[None, :] + e @ BK.T
-        d = np.einsum("ki,ij,kj->k", xn, P, xn) - x @ P @ x
-        worst = min(worst, float(np.min(d / ((sigma - 1) * gains.alpha * (x @ x)))))
-    return worst
-
-
-def worst_error_bound_ratio(A, B, K, bound: Callable[[int], float], *, k_max: int = 8, n_states: int = 50,
-                            seed: int = 3) -> float:
-    """``max ||e(k)|| / (bound(k) ||x(k_i)||)`` over random ``x(k_i)`` and ``k = 1..k_max``,
-    by direct simulation of the held input ``u = K x(k_i)``; <= 1 means ``bound`` is a bound ((2.29))."""
-    A, B, K = (np.asarray(M, float) for M in (A, B, K))
-    worst = 0.0
-    for x_i in np.random.default_rng(seed).normal(size=(n_states, A.shape[0])):
-        x = x_i.copy()
-        for k in range(1, k_max + 1):
-            x = A @ x + B @ K @ x_i
-            worst = max(worst, float(np.linalg.norm(x_i - x) / (bound(k) * np.linalg.norm(x_i))))
-    return worst

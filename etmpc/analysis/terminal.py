@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from .linalg import dlqr, dlyap
+from ..linalg import dlqr, dlyap
 
 __all__ = ["TerminalCheck", "TerminalIngredients", "check_terminal", "sample_ellipsoid", "terminal_ingredients"]
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ball_minus_ball", "box_bounds", "box_minus_ball", "box_minus_box", "lipschitz_margin", "polytope_minus_ball"]
+__all__ = ["ball_minus_ball", "box_minus_ball", "box_minus_box", "lipschitz_margin", "polytope_minus_ball"]
 
 
 def _radius(r: float) -> float:
@@ -77,26 +77,3 @@ def lipschitz_margin(L_g, r: float) -> np.ndarray:
     if np.any(L_g < 0):
         raise ValueError("Lipschitz constants must be >= 0")
     return L_g * _radius(r)
-
-
-def box_bounds(name: str, bounds, dim: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """Validate a box ``(lower, upper)`` of scalars or ``dim``-vectors; ``None`` passes through.
-
-    Raises
-    ------
-    ValueError
-        Naming ``name``, for a wrong shape, NaN entries or ``lower > upper``.
-    """
-    if bounds is None:
-        return None
-    try:
-        lo, hi = bounds
-        lo, hi = (np.asarray(b, dtype=float) for b in (lo, hi))
-        lo, hi = (np.broadcast_to(b.reshape(-1) if b.size == dim else b, (dim,)).copy() for b in (lo, hi))
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be (lower, upper) with scalars or {dim}-vectors: {exc}") from exc
-    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
-        raise ValueError(f"{name} has NaN entries")
-    if np.any(lo > hi):
-        raise ValueError(f"{name}: lower bound above upper bound: {lo} > {hi}")
-    return lo, hi

@@ -1,0 +1,29 @@
+"""Analysis of the ingredients and of the runs: sets (Pontryagin differences),
+Lipschitz constants, terminal ingredients, feasible sequences, checks of the
+lemmas along runs.
+"""
+
+from . import sets
+from . import lipschitz
+from . import terminal
+from . import feasible
+from . import estimates
+from . import checks
+from . import lti_checks
+from .sets import *  # noqa: F401,F403
+from .lipschitz import *  # noqa: F401,F403
+from .terminal import *  # noqa: F401,F403
+from .feasible import *  # noqa: F401,F403
+from .estimates import *  # noqa: F401,F403
+from .checks import *  # noqa: F401,F403
+from .lti_checks import *  # noqa: F401,F403
+
+__all__ = [
+    *sets.__all__,
+    *lipschitz.__all__,
+    *terminal.__all__,
+    *feasible.__all__,
+    *estimates.__all__,
+    *checks.__all__,
+    *lti_checks.__all__,
+]

@@ -1,0 +1,89 @@
+"""Checks of Chapter 2's constants on samples and by direct simulation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+__all__ = [
+    "ISSGainCheck",
+    "boundary_decrease_ratio",
+    "check_lti_iss_gains",
+    "worst_error_bound_ratio",
+]
+
+
+@dataclass(frozen=True)
+class ISSGainCheck:
+    """Result of :func:`check_lti_iss_gains`.
+
+    Attributes
+    ----------
+    identity_error : float
+        ``max |dV - rhs(2.15)| / max |dV|`` over the samples.
+    inequality_holds : bool
+        ``dV <= -alpha ||x||^2 + gamma ||e||^2`` at every sample.
+    n_samples : int
+    """
+
+    identity_error: float
+    inequality_holds: bool
+    n_samples: int
+
+
+def check_lti_iss_gains(A, B, K, P, Q, gains, *, n_samples: int = 2000, seed: int = 0) -> ISSGainCheck:
+    """Check the identity (2.15) and the ISS inequality with ``gains`` on random ``(x, e)``.
+
+    ``x+ = (A+BK)x + BKe``, ``V = x'Px``, ``Q`` the Lyapunov matrix of (2.14).
+    """
+    A, B, K, P, Q = (np.asarray(M, float) for M in (A, B, K, P, Q))
+    rng = np.random.default_rng(seed)
+    n = A.shape[0]
+    xs = rng.normal(size=(n_samples, n))
+    es = rng.normal(size=(n_samples, n)) * rng.uniform(0, 2, size=(n_samples, 1))
+    Acl, BK = A + B @ K, B @ K
+    quad = lambda Z, M, Y: np.einsum("ki,ij,kj->k", Z, M, Y)
+    dV = quad(xs @ Acl.T + es @ BK.T, P, xs @ Acl.T + es @ BK.T) - quad(xs, P, xs)
+    rhs = -quad(xs, Q, xs) + 2 * quad(xs, Acl.T @ P @ BK, es) + quad(es, BK.T @ P @ BK, es)
+    bound = -gains.alpha * np.sum(xs**2, 1) + gains.gamma * np.sum(es**2, 1)
+    scale = float(np.max(np.abs(dV)))
+    return ISSGainCheck(identity_error=float(np.max(np.abs(dV - rhs)) / scale),
+                        inequality_holds=bool(np.all(dV <= bound + 1e-12 * scale)), n_samples=n_samples)
+
+
+def boundary_decrease_ratio(A, B, K, P, gains, mu: float, sigma: float, *, n_states: int = 200,
+                            n_directions: int = 721, seed: int = 1) -> float:
+    """Smallest ratio of the actual decrease of ``V = x'Px`` to the decrease (2.9) guarantees,
+    ``(1 - sigma) alpha ||x||^2``, over errors on the boundary ``||e|| = mu ||x||`` (2.16).
+
+    A value >= 1 means (2.9) holds on the boundary for every sampled direction of ``e``.
+    """
+    A, B, K, P = (np.asarray(M, float) for M in (A, B, K, P))
+    if A.shape[0] != 2:
+        raise ValueError("boundary_decrease_ratio samples directions of e on a circle: it needs n = 2")
+    th = np.linspace(0, 2 * np.pi, n_directions)
+    Acl, BK = A + B @ K, B @ K
+    worst = np.inf
+    for x in np.random.default_rng(seed).normal(size=(n_states, 2)):
+        e = mu * np.linalg.norm(x) * np.stack([np.cos(th), np.sin(th)], 1)
+        xn = (Acl @ x)[None, :] + e @ BK.T
+        d = np.einsum("ki,ij,kj->k", xn, P, xn) - x @ P @ x
+        worst = min(worst, float(np.min(d / ((sigma - 1) * gains.alpha * (x @ x)))))
+    return worst
+
+
+def worst_error_bound_ratio(A, B, K, bound: Callable[[int], float], *, k_max: int = 8, n_states: int = 50,
+                            seed: int = 3) -> float:
+    """``max ||e(k)|| / (bound(k) ||x(k_i)||)`` over random ``x(k_i)`` and ``k = 1..k_max``,
+    by direct simulation of the held input ``u = K x(k_i)``; <= 1 means ``bound`` is a bound ((2.29))."""
+    A, B, K = (np.asarray(M, float) for M in (A, B, K))
+    worst = 0.0
+    for x_i in np.random.default_rng(seed).normal(size=(n_states, A.shape[0])):
+        x = x_i.copy()
+        for k in range(1, k_max + 1):
+            x = A @ x + B @ K @ x_i
+            worst = max(worst, float(np.linalg.norm(x_i - x) / (bound(k) * np.linalg.norm(x_i))))
+    return worst

@@ -1,0 +1,134 @@
+"""Solver settings of the CasADi NMPC and their merge into ``nlpsol`` options (internal).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["NMPCSettings", "available_solvers"]
+
+
+_SOLVERS = ("ipopt", "sqpmethod", "fatrop")
+
+
+_IPOPT_OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def available_solvers() -> tuple[str, ...]:
+    """The solvers of :class:`NMPCSettings` this CasADi build provides."""
+    return tuple(s for s in _SOLVERS if ca.has_nlpsol(s))
+
+
+@dataclass(frozen=True)
+class NMPCSettings:
+    """Solver settings of :class:`NonlinearMPC`.
+
+    Attributes
+    ----------
+    solver : str
+        CasADi NLP solver: ``"ipopt"`` (interior point, default),
+        ``"sqpmethod"`` (SQP with the QP solver ``"qrqp"`` unless
+        ``solver_options`` sets ``"qpsol"``) or ``"fatrop"`` (structure-exploiting
+        interior point, if this CasADi build has it; see :func:`available_solvers`).
+    solver_options : dict
+        Options passed to ``casadi.nlpsol``, merged (recursively, dotted keys such
+        as ``"ipopt.tol"`` allowed) over quiet defaults: ``print_time=False`` and
+        ``ipopt.print_level=0``, ``ipopt.sb="yes"`` for ipopt;
+        ``print_header/print_iteration/print_status=False`` and quiet
+        ``qpsol_options`` for sqpmethod; ``fatrop.print_level=0`` for fatrop.
+    warm_start : bool
+        If True, each solve starts from the previous solution shifted by the steps
+        elapsed since it (see :meth:`NonlinearMPC.solve`).
+    max_iter : int or None
+        Iteration limit of the solver (``ipopt.max_iter``, ``max_iter`` or
+        ``fatrop.max_iter``); ``None`` keeps the solver's default. It overrides
+        an iteration limit in ``solver_options``.
+    """
+
+    solver: str = "ipopt"
+    solver_options: dict = field(default_factory=dict)
+    warm_start: bool = True
+    max_iter: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.solver not in _SOLVERS:
+            raise ValueError(f"solver must be one of {_SOLVERS}, got {self.solver!r}")
+        if not ca.has_nlpsol(self.solver):
+            raise ValueError(
+                f"solver {self.solver!r} is not available in this CasADi build "
+                f"(available: {available_solvers()})"
+            )
+        if not isinstance(self.solver_options, dict):
+            raise ValueError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
+        if not isinstance(self.warm_start, (bool, np.bool_)):
+            raise ValueError(f"warm_start must be a bool, got {self.warm_start!r}")
+        if self.max_iter is not None and (
+            isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1
+        ):
+            raise ValueError(f"max_iter must be a positive integer or None, got {self.max_iter!r}")
+
+
+def _nest(options: dict) -> dict:
+    """Turn dotted keys (``"ipopt.tol"``) into nested dicts."""
+    out: dict = {}
+    for key, value in options.items():
+        if isinstance(value, dict):
+            value = _nest(value)
+        if isinstance(key, str) and "." in key:
+            head, tail = key.split(".", 1)
+            value = _nest({tail: value})
+            key = head
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _solver_options(settings: NMPCSettings, equality: list[bool]) -> dict:
+    user = _nest(settings.solver_options)
+    common = {"print_time": False, "record_time": True, "error_on_fail": False}
+    if settings.solver == "ipopt":
+        opts = _merge(common, {"ipopt": {"print_level": 0, "sb": "yes"}})
+        opts = _merge(opts, user)
+        if settings.max_iter is not None:
+            opts = _merge(opts, {"ipopt": {"max_iter": int(settings.max_iter)}})
+    elif settings.solver == "sqpmethod":
+        qpsol = user.get("qpsol", "qrqp")
+        qp_quiet: dict = {"print_time": False, "error_on_fail": False}
+        if qpsol == "qrqp":
+            qp_quiet.update(print_iter=False, print_header=False, print_info=False)
+        elif qpsol == "osqp":
+            qp_quiet.update(osqp={"verbose": False})
+        elif qpsol == "qpoases":
+            qp_quiet.update(printLevel="none")
+        opts = _merge(common, {
+            "qpsol": qpsol,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "qpsol_options": qp_quiet,
+        })
+        opts = _merge(opts, user)
+        if settings.max_iter is not None:
+            opts["max_iter"] = int(settings.max_iter)
+    else:  # fatrop
+        opts = _merge(common, {"structure_detection": "auto", "equality": equality, "fatrop": {"print_level": 0}})
+        opts = _merge(opts, user)
+        if settings.max_iter is not None:
+            opts = _merge(opts, {"fatrop": {"max_iter": int(settings.max_iter)}})
+    return opts

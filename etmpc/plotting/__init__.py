@@ -1,0 +1,13 @@
+"""Figure functions: each takes computed results and returns a ``Figure``.
+
+No function here changes matplotlib's global settings, and none computes
+anything that a notebook would need to print: the numbers behind a figure come
+from the result objects.
+"""
+
+from . import runs
+from . import curves
+from .runs import *  # noqa: F401,F403
+from .curves import *  # noqa: F401,F403
+
+__all__ = [*runs.__all__, *curves.__all__]

@@ -1,0 +1,282 @@
+"""Chapter 2, Sections 2.2-2.3: the event threshold mu and the inter-event times.
+
+========================  ============================================
+function                  thesis
+========================  ============================================
+:func:`lti_iss_gains`     alpha, gamma behind (2.15)
+:func:`event_threshold`   mu of (2.16), as printed and corrected
+:func:`error_closed_form` e(k) by (2.19)-(2.20), as printed and corrected
+:func:`state_closed_form` x(k) by (2.17)-(2.18)
+:func:`k_star`            k* of (2.21)
+:func:`self_trigger_matrix` C of (2.22)
+:func:`k_double_star`     k** of (2.24)
+========================  ============================================
+
+:func:`first_step_error_ratio_range` range of ``||e||/||x||`` one step after an update (Prop. 1)
+
+Norms are Euclidean for vectors and induced 2-norms for matrices. No optimal
+control problem is solved here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import as_matrix, check_psd, check_sigma, lti_matrices
+from ._common import Form, _check_form
+
+__all__ = [
+    "ISSGains",
+    "error_closed_form",
+    "event_threshold",
+    "first_step_error_ratio_range",
+    "k_double_star",
+    "k_star",
+    "lti_iss_gains",
+    "self_trigger_matrix",
+    "state_closed_form",
+]
+
+
+def _check_mu(mu: float) -> None:
+    if not (np.isfinite(mu) and mu > 0):
+        raise ValueError(f"mu must be a positive finite number, got {mu!r}")
+
+
+@dataclass(frozen=True)
+class ISSGains:
+    """Quadratic ISS gains of (2.15): ``alpha(r) = a r^2``, ``gamma(r) = g r^2``.
+
+    Attributes
+    ----------
+    alpha : float
+        ``a = lambda_min(Q) / 2``.
+    gamma : float
+        ``g = 2 ||(A+BK)' P B K||^2 / lambda_min(Q) + ||K' B' P B K||``.
+    lambda_min_Q : float
+        Smallest eigenvalue of the Lyapunov ``Q`` of (2.14).
+    cross_norm : float
+        ``||(A+BK)' P B K||``.
+    quad_norm : float
+        ``||K' B' P B K||``.
+    """
+
+    alpha: float
+    gamma: float
+    lambda_min_Q: float
+    cross_norm: float
+    quad_norm: float
+
+
+def lti_iss_gains(A, B, K, P, Q, *, norm=2) -> ISSGains:
+    """ISS gains of ``V(x) = x'Px`` for ``x+ = (A+BK)x + BKe`` (2.12), behind (2.15).
+
+    With ``P`` solving (2.14), ``(A+BK)'P(A+BK) - P = -Q``,
+
+    .. math::
+
+        V(x^+) - V(x) = -x^\\top Q x + 2 x^\\top (A+BK)^\\top P B K e + e^\\top K^\\top B^\\top P B K e
+        \\le -\\tfrac12 \\lambda_{\\min}(Q) \\|x\\|^2 + \\gamma \\|e\\|^2
+
+    by Young's inequality ``2 x'Me <= (lambda/2)||x||^2 + (2||M||^2/lambda)||e||^2``.
+
+    Parameters
+    ----------
+    A, B, K : array_like
+        System and gain (``u = Kx``).
+    P, Q : array_like
+        ``P`` must solve (2.14) with this ``Q``; the residual is checked.
+
+    norm : {2, "fro", 1, inf}
+        Matrix norm in ``||(A+BK)'PBK||`` and ``||K'B'PBK||``. The derivation needs
+        the induced 2-norm (default); the others are offered only to test readings
+        of the printed constant.
+
+    Notes
+    -----
+    Thesis (2.13)-(2.15). ``Q`` here is the Lyapunov ``Q`` of (2.14); for an
+    LQR gain that is ``Q~ = Q + K'RK`` of (2.42), not the LQR weight.
+    """
+    A, B, K = lti_matrices(A, B, K)
+    n = A.shape[0]
+    P = as_matrix("P", P, (n, n))
+    Q = as_matrix("Q", Q, (n, n))
+    check_psd("Q", Q, definite=True)
+    Acl = A + B @ K
+    APA = Acl.T @ P @ Acl
+    scale = max(np.linalg.norm(APA), np.linalg.norm(P), np.linalg.norm(Q))
+    res = np.linalg.norm(APA - P + Q) / scale
+    if res > 1e-8:
+        raise ValueError(f"P does not solve (2.14) (A+BK)'P(A+BK) - P = -Q for this Q: residual {res:.2e}")
+    lam = float(np.linalg.eigvalsh(Q).min())
+    M = float(np.linalg.norm(Acl.T @ P @ B @ K, norm))
+    N = float(np.linalg.norm(K.T @ B.T @ P @ B @ K, norm))
+    return ISSGains(alpha=lam / 2, gamma=2 * M**2 / lam + N, lambda_min_Q=lam, cross_norm=M, quad_norm=N)
+
+
+def event_threshold(gains: ISSGains, sigma: float, form: Form = "corrected") -> float:
+    """The event-trigger constant ``mu`` of (2.16): update when ``||e|| <= mu ||x||`` fails.
+
+    The trigger (2.8), ``gamma(||e||) <= sigma alpha(||x||)``, with the quadratic
+    gains of :func:`lti_iss_gains` reads ``g ||e||^2 <= sigma a ||x||^2``, i.e.
+
+    .. math::
+
+        \\|e\\| \\le \\mu \\|x\\|, \\qquad
+        \\mu = \\Bigl(\\frac{4\\|(A+BK)^\\top PBK\\|^2}{\\sigma\\lambda_{\\min}^2(Q)}
+        + \\frac{2\\|K^\\top B^\\top PBK\\|}{\\sigma\\lambda_{\\min}(Q)}\\Bigr)^{-1/2}.
+
+    Parameters
+    ----------
+    gains : ISSGains
+    sigma : float
+        In (0, 1).
+    form : {"corrected", "printed"}
+        ``"printed"`` returns (2.16) as printed, without the square root, which is
+        ``mu_corrected ** 2``: the printed inequality compares ``||e||`` with a
+        quantity that has the units of ``||e||^2 / ||x||``.
+
+    Notes
+    -----
+    Thesis (2.8), (2.10), (2.16).
+    """
+    _check_form(form)
+    s = check_sigma(sigma)
+    lam, M, N = gains.lambda_min_Q, gains.cross_norm, gains.quad_norm
+    X = 4 * M**2 / (s * lam**2) + 2 * N / (s * lam)
+    if X == 0:
+        raise ValueError("the error does not enter the loop (BK = 0): no event threshold is needed, mu is unbounded")
+    return float(1 / X) if form == "printed" else float(X**-0.5)
+
+
+def state_closed_form(A, B, K, x_i, k: int) -> np.ndarray:
+    """``x(k_i + k)`` under the held input ``u = K x(k_i)``, by (2.18).
+
+    .. math:: x(k) = A^k x(k_i) + \\sum_{j=0}^{k-1} A^{k-1-j} c_1, \\quad c_1 = BKx(k_i)
+    """
+    A, B, K = lti_matrices(A, B, K)
+    x_i = np.asarray(x_i, dtype=float).reshape(-1)
+    c1 = B @ K @ x_i
+    x = x_i.copy()
+    for _ in range(k):
+        x = A @ x + c1
+    return x
+
+
+def error_closed_form(A, B, K, x_i, k: int, form: Form = "corrected") -> np.ndarray:
+    """``e(k_i + k) = x(k_i) - x(k_i + k)`` by (2.20).
+
+    ``form="printed"``: (2.19)-(2.20) as printed,
+    ``e(k+1) = (A+BK)e(k) + (I - A - 2BK)x(k_i)``.
+
+    ``form="corrected"``: substituting ``x(k) = x(k_i) - e(k)`` into (2.17) gives
+
+    .. math:: e(k+1) = A e(k) + (I - A - BK) x(k_i), \\qquad e(k_i) = 0,
+
+    so ``e(k) = sum_{j<k} A^{k-1-j} c_2`` with ``c_2 = (I - A - BK) x(k_i)``.
+    """
+    _check_form(form)
+    A, B, K = lti_matrices(A, B, K)
+    n = A.shape[0]
+    x_i = np.asarray(x_i, dtype=float).reshape(-1)
+    if form == "printed":
+        F, c2 = A + B @ K, (np.eye(n) - A - 2 * B @ K) @ x_i
+    else:
+        F, c2 = A, (np.eye(n) - A - B @ K) @ x_i
+    e = np.zeros(n)
+    for _ in range(k):
+        e = F @ e + c2
+    return e
+
+
+def k_star(A, B, K, x_i, mu: float, *, k_max: int = 1000, form: Form = "corrected") -> int | None:
+    """The first step ``k >= 1`` after ``k_i`` at which (2.16) is violated: k* of (2.21).
+
+    .. math:: k^* = \\min\\{k \\ge 1 : \\|e(k)\\| > \\mu \\|x(k)\\|\\}
+
+    with ``e`` and ``x`` from :func:`error_closed_form` (``form``) and
+    :func:`state_closed_form`. Steps are counted from ``k_i``. The comparison is
+    strict, as in the event trigger (an update happens when (2.16) is
+    *violated*); (2.21) prints ``>=``, which differs only on exact ties.
+
+    Returns
+    -------
+    int or None
+        ``None`` if no violation occurs within ``k_max`` steps.
+    """
+    _check_mu(mu)
+    A, B, K = lti_matrices(A, B, K)
+    for k in range(1, k_max + 1):
+        e = error_closed_form(A, B, K, x_i, k, form)
+        x = state_closed_form(A, B, K, x_i, k)
+        if np.linalg.norm(e) > mu * np.linalg.norm(x):
+            return k
+    return None
+
+
+def self_trigger_matrix(A, B, K) -> np.ndarray:
+    """The matrix ``C`` of (2.22): ``y(k+1) = C y(k)``, ``y = [x; e]``.
+
+    .. math::
+
+        C = \\begin{bmatrix} A + BK & BK \\\\ I - A - BK & I - BK \\end{bmatrix}
+
+    (from ``x+ = (A+BK)x + BKe`` and ``e+ = x(k_i) - x+ = x + e - x+``).
+    """
+    A, B, K = lti_matrices(A, B, K)
+    n = A.shape[0]
+    BK = B @ K
+    return np.block([[A + BK, BK], [np.eye(n) - A - BK, np.eye(n) - BK]])
+
+
+def k_double_star(C, x_i, mu: float, *, k_max: int = 1000) -> int | None:
+    """The self-triggered next instant k** of (2.24), from ``x(k_i)`` alone.
+
+    .. math::
+
+        k^{**} = \\min\\{k \\ge 1 : \\|C^k y_0\\|^2 > (1+\\mu^2)\\|\\tilde I C^k y_0\\|^2\\},
+        \\quad y_0 = [x(k_i); 0]
+
+    Returns ``None`` if no violation within ``k_max`` steps. Strict comparison,
+    as in :func:`k_star` ((2.24) prints ``>=``).
+    """
+    _check_mu(mu)
+    C = as_matrix("C", C)
+    x_i = np.asarray(x_i, dtype=float).reshape(-1)
+    n = x_i.size
+    if C.shape != (2 * n, 2 * n):
+        raise ValueError(f"C must have shape {(2 * n, 2 * n)} for a state of size {n}, got {C.shape}")
+    y = np.concatenate([x_i, np.zeros(n)])
+    for k in range(1, k_max + 1):
+        y = C @ y
+        if y @ y > (1 + mu**2) * (y[:n] @ y[:n]):
+            return k
+    return None
+
+
+def first_step_error_ratio_range(A, B, K) -> tuple[float, float]:
+    """Range of ``||e(k_i+1)|| / ||x(k_i+1)||`` over all directions of ``x(k_i)``.
+
+    One step after an update, ``x = (A+BK)x_i`` and ``e = (I - A - BK)x_i``. The
+    event rule (2.16) lets the next step pass (``k* > 1``, Proposition 1) from
+    ``x_i`` iff this ratio is below ``mu``; so ``k* > 1`` for *some* ``x_i`` iff
+    ``mu`` exceeds the minimum, and for *all* ``x_i`` iff it exceeds the maximum.
+    Computed from the generalised eigenvalues of
+    ``((A+BK)'(A+BK), (I-A-BK)'(I-A-BK))``; the maximum is ``inf`` when
+    ``A + BK`` is singular.
+    """
+    import scipy.linalg
+
+    A, B, K = lti_matrices(A, B, K)
+    n = A.shape[0]
+    Acl = A + B @ K
+    F = np.eye(n) - Acl
+    if np.linalg.matrix_rank(F) < n:
+        raise ValueError("I - A - BK is singular (A + BK has an eigenvalue 1): e(k_i+1) vanishes along some direction "
+                         "and the ratio range is not defined by this generalised eigenproblem")
+    lam = scipy.linalg.eigh(Acl.T @ Acl, F.T @ F, eigvals_only=True)
+    lam = np.clip(lam, 0.0, None)
+    hi = float("inf") if lam.min() <= 1e-14 * max(1.0, lam.max()) else float(1 / np.sqrt(lam.min()))
+    return float(1 / np.sqrt(lam.max())), hi

@@ -1,0 +1,128 @@
+"""The event rule of Chapter 3, (3.29a)-(3.29b) with (3.11), and its decentralized
+(3.36) and PWA (3.43) instances.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from .._validation import check_sigma
+from ..theory.ch03 import PWATriggerConstants
+
+__all__ = ["CostDecreaseTrigger", "pwa_trigger"]
+
+
+@dataclass(frozen=True)
+class CostDecreaseTrigger:
+    """The event rule of Chapter 3, (3.29a)-(3.29b), with the feasibility bound (3.11).
+
+    After an update at ``k_i = k - 1`` the plan (the optimal sequence) runs open
+    loop. At ``k_i + j`` (``j = m + 1``) with ``e_j = ||x_{k_i+j} - x^(k_i+j | k_i)||``
+    (3.4) the rule is violated, and a new OCP is solved, when any of
+
+    * (3.29a) ``L_{Z_m} e_j <= sigma sum_{l=0}^{m} Lbar(||z_l||)``,
+    * (3.29b) ``L_{Z_m} e_j - sigma Lbar(||z_{l*}||) <= L_{Z_{m-1}} e_{j-1}`` (for ``m >= 1``),
+    * (3.11) ``e_j <= (alpha - alpha_v) / (L_V L_f^{(N-1)-m})`` (if ``feasibility`` is given)
+
+    fails. Which states ``z_l`` enter the sums: the proof of Lemma 3 ((3.17),
+    (3.22)) removes the stage costs of ``J*_N(k_i)`` at the *predicted* states
+    ``x^(k_i+l | k_i)`` (only ``l = 0`` is measured), so ``states="predicted"``
+    (default) takes ``z_l = x^(k_i+l | k_i)`` from the plan; (3.15) and (3.29a)
+    as printed use the measured ``x_{k_i+l}`` (``states="measured"``).
+    In (3.29b), ``l* = m`` is the index for which (3.29b) says "the bound
+    ``L_Z e - sigma sum Lbar`` at ``m`` is below the one at ``m - 1``" (the sum
+    gains the term ``l = m`` from ``m - 1`` to ``m``); with ``sigma < 1`` that is
+    sufficient for the bound (3.15) itself to decrease. (3.29b) as printed uses
+    ``l* = m - 1`` (``form="printed"``).
+
+    Parameters
+    ----------
+    L_Z : sequence of float
+        ``L_{Z_m}`` for ``m = 0..N-1`` (:func:`etmpc.theory.L_Z`; for PWA systems
+        ``L_j^{linear}`` of (3.43)).
+    stage_lower : callable
+        ``Lbar(r)``, the class-K_inf lower bound of the stage cost (Assumption 2);
+        ``q r`` for the norm costs of (3.43).
+    sigma : float
+        In (0, 1).
+    feasibility : sequence of float, optional
+        The bound (3.11) for ``m = 0..N-1`` (:func:`etmpc.theory.feasibility_error_bound`).
+    form : {"corrected", "printed"}
+        Index in (3.29b), see above.
+    states : {"predicted", "measured"}
+        The states in the sums, see above.
+    """
+
+    L_Z: tuple
+    stage_lower: Callable[[float], float]
+    sigma: float
+    feasibility: tuple | None = None
+    form: str = "corrected"
+    states: str = "predicted"
+    name: str = "event-triggered (3.29)"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sigma", check_sigma(self.sigma))
+        object.__setattr__(self, "L_Z", tuple(float(v) for v in self.L_Z))
+        if not self.L_Z or any(v <= 0 for v in self.L_Z):
+            raise ValueError("L_Z must be a non-empty sequence of positive constants (m = 0..N-1)")
+        if self.feasibility is not None:
+            object.__setattr__(self, "feasibility", tuple(float(v) for v in self.feasibility))
+            if len(self.feasibility) != len(self.L_Z):
+                raise ValueError(f"feasibility needs {len(self.L_Z)} entries (m = 0..N-1), got {len(self.feasibility)}")
+        if self.form not in ("corrected", "printed"):
+            raise ValueError(f"form must be 'corrected' or 'printed', got {self.form!r}")
+        if self.states not in ("predicted", "measured"):
+            raise ValueError(f"states must be 'predicted' or 'measured', got {self.states!r}")
+
+    def update(self, x_i: np.ndarray, plan: Any) -> dict:
+        # per-interval memory: ||z_l|| (measured states appended as they come, or the
+        # plan's predicted states) and the last error
+        if self.states == "predicted":
+            ref = np.asarray(plan.reference, dtype=float)
+            return {"norms": [float(v) for v in np.linalg.norm(ref, axis=1)], "e_prev": None, "fixed": True}
+        return {"norms": [float(np.linalg.norm(x_i))], "e_prev": None, "fixed": False}
+
+    def check(self, state: dict, j: int, x: np.ndarray, e: np.ndarray) -> tuple[bool, float]:
+        m = j - 1
+        if m >= len(self.L_Z):
+            return True, float("nan")
+        en = float(np.linalg.norm(e))
+        norms = state["norms"]
+        budget = self.sigma * sum(self.stage_lower(r) for r in norms[: m + 1])
+        threshold = budget / self.L_Z[m]
+        violated = self.L_Z[m] * en > budget
+        if m >= 1 and state["e_prev"] is not None:
+            l_star = m if self.form == "corrected" else m - 1
+            lhs = self.L_Z[m] * en - self.sigma * self.stage_lower(norms[l_star])
+            violated |= lhs > self.L_Z[m - 1] * state["e_prev"]
+        if self.feasibility is not None:
+            violated |= en > self.feasibility[m]
+            threshold = min(threshold, self.feasibility[m])
+        state["e_prev"] = en
+        if not state["fixed"]:
+            norms.append(float(np.linalg.norm(x)))
+        return bool(violated), float(threshold)
+
+
+def pwa_trigger(constants: PWATriggerConstants, sigma: float, **kwargs) -> CostDecreaseTrigger:
+    """The PWA rule (3.43) as a :class:`CostDecreaseTrigger` (``L_Z = L_linear``, ``Lbar(r) = q r``).
+
+    Parameters
+    ----------
+    constants : PWATriggerConstants
+        From :func:`etmpc.theory.pwa_trigger_constants`.
+    sigma : float
+        In (0, 1).
+    **kwargs
+        Passed on to :class:`CostDecreaseTrigger` (``feasibility``, ``form``,
+        ``states``, ``name``).
+    """
+    if not isinstance(constants, PWATriggerConstants):
+        raise TypeError(f"constants must be a PWATriggerConstants, got {type(constants).__name__}")
+    q = constants.q
+    return CostDecreaseTrigger(L_Z=tuple(constants.L_linear), stage_lower=lambda r: q * r, sigma=sigma,
+                               **{"name": "event-triggered PWA (3.43)", **kwargs})
