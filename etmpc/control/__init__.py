@@ -10,6 +10,8 @@ from . import linear
 from . import _casadi_options
 from . import nonlinear
 from . import pwa
+from . import transcription
+from . import sensitivity
 from .base import *  # noqa: F401,F403
 from .feedback import *  # noqa: F401,F403
 from .costs import *  # noqa: F401,F403
@@ -17,6 +19,8 @@ from .linear import *  # noqa: F401,F403
 from ._casadi_options import *  # noqa: F401,F403
 from .nonlinear import *  # noqa: F401,F403
 from .pwa import *  # noqa: F401,F403
+from .transcription import *  # noqa: F401,F403
+from .sensitivity import *  # noqa: F401,F403
 
 __all__ = [
     *base.__all__,
@@ -26,4 +30,6 @@ __all__ = [
     *_casadi_options.__all__,
     *nonlinear.__all__,
     *pwa.__all__,
+    *transcription.__all__,
+    *sensitivity.__all__,
 ]
