@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ResidualError", "SolveError"]
+__all__ = ["NonFiniteStateError", "ResidualError", "SolveError"]
 
 
 class SolveError(RuntimeError):
@@ -53,3 +53,27 @@ class SolveError(RuntimeError):
 
 class ResidualError(RuntimeError):
     """A matrix-equation solve left a residual above its tolerance."""
+
+
+class NonFiniteStateError(FloatingPointError):
+    """The state of a closed loop became non-finite (or its integration failed).
+
+    Raised by the loops of :mod:`etmpc.simulate` with what was computed, like
+    :class:`etmpc.errors.SolveError` when a controller fails inside a loop.
+
+    Attributes
+    ----------
+    k : int
+        The step (the sample index, in a continuous run) of the non-finite state.
+    x : ndarray
+        That state.
+    partial : result
+        The run up to (not including) step ``k``: ``partial.x`` has ``k + 1``
+        rows, the last being ``x``; ``partial.steps == k``.
+    """
+
+    def __init__(self, message: str, *, k: int, x: Any, partial: Any = None):
+        super().__init__(message)
+        self.k = k
+        self.x = x
+        self.partial = partial

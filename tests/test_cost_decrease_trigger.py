@@ -45,25 +45,25 @@ def test_first_step_budget_and_threshold():
     r = rule()
     # ||x_{k_i}|| = 2: budget at m = 0 is sigma Lbar(2) = 2, threshold 2 / L_Z0 = 0.5
     st = r.update(vec(2.0), None)
-    violated, thr = r.check(st, 1, vec(1.0), vec(0.4))
+    violated, thr = r.check(st, 1, vec(1.0), vec(0.4), 1.0)
     assert not violated and thr == pytest.approx(0.5)
     st = r.update(vec(2.0), None)
-    violated, thr = r.check(st, 1, vec(1.0), vec(0.6))
+    violated, thr = r.check(st, 1, vec(1.0), vec(0.6), 1.0)
     assert violated and thr == pytest.approx(0.5)
     # the boundary itself is allowed (<= in (3.29a))
     st = r.update(vec(2.0), None)
-    assert r.check(st, 1, vec(1.0), vec(0.5)) == (False, pytest.approx(0.5))
+    assert r.check(st, 1, vec(1.0), vec(0.5), 1.0) == (False, pytest.approx(0.5))
 
 
 def test_budget_sums_past_states_not_the_current_one():
     """At m the budget is sigma sum_{l=0}^{m} Lbar(||x_{k_i+l}||): x_{k_i}..x_{k_i+m}, not x_{k_i+m+1}."""
     r = rule()
     st = r.update(vec(2.0), None)                       # ||x_0|| = 2   -> Lbar 4
-    assert not r.check(st, 1, vec(1.0), vec(0.1))[0]     # x_1: ||.|| = 1 -> Lbar 1
-    violated, thr = r.check(st, 2, vec(3.0), vec(0.2))   # x_2: ||.|| = 3 (not in this budget)
+    assert not r.check(st, 1, vec(1.0), vec(0.1), 1.0)[0]     # x_1: ||.|| = 1 -> Lbar 1
+    violated, thr = r.check(st, 2, vec(3.0), vec(0.2), 2.0)   # x_2: ||.|| = 3 (not in this budget)
     # m = 1: budget 0.5 (4 + 1) = 2.5, threshold 2.5 / 2 = 1.25
     assert not violated and thr == pytest.approx(1.25)
-    violated, thr = r.check(st, 3, vec(0.0), vec(0.3))
+    violated, thr = r.check(st, 3, vec(0.0), vec(0.3), 3.0)
     # m = 2: budget 0.5 (4 + 1 + 9) = 7, threshold 7 / 1 = 7
     assert not violated and thr == pytest.approx(7.0)
     assert st["norms"] == [2.0, 1.0, 3.0, 0.0]
@@ -72,9 +72,9 @@ def test_budget_sums_past_states_not_the_current_one():
 def test_3_29a_violation_at_later_step():
     r = rule()
     st = r.update(vec(2.0), None)
-    assert not r.check(st, 1, vec(1.0), vec(0.4))[0]
+    assert not r.check(st, 1, vec(1.0), vec(0.4), 1.0)[0]
     # m = 1: budget 2.5; 2 * 1.3 = 2.6 > 2.5 violates (3.29a); (3.29b) corrected: 2.6 - 0.5 = 2.1 > 1.6 too
-    violated, thr = r.check(st, 2, vec(1.0), vec(1.3))
+    violated, thr = r.check(st, 2, vec(1.0), vec(1.3), 2.0)
     assert violated and thr == pytest.approx(1.25)
 
 
@@ -85,8 +85,8 @@ def _two_steps(form, e2):
     """||x_{k_i}|| = 2 (Lbar 4), ||x_{k_i+1}|| = 1 (Lbar 1), e_1 = 0.4 (L_Z0 e_1 = 1.6), then e_2."""
     r = rule(form=form)
     st = r.update(vec(2.0), None)
-    assert r.check(st, 1, vec(1.0), vec(0.4)) == (False, pytest.approx(0.5))
-    return r.check(st, 2, vec(0.5), vec(e2))
+    assert r.check(st, 1, vec(1.0), vec(0.4), 1.0) == (False, pytest.approx(0.5))
+    return r.check(st, 2, vec(0.5), vec(e2), 2.0)
 
 
 def test_3_29b_corrected_uses_norms_m_printed_uses_norms_m_minus_1():
@@ -108,13 +108,13 @@ def test_3_29b_alone_can_fire_when_3_29a_has_room():
     """Large budget from a big x_{k_i}, but the error grows faster than the cost decrease allows."""
     r = rule()
     st = r.update(vec(10.0), None)                      # budget at m = 0: 50, at m = 1: 50 + 0
-    assert not r.check(st, 1, vec(0.0), vec(1.0))[0]     # 4 <= 50; norms[1] = 0 -> Lbar 0
+    assert not r.check(st, 1, vec(0.0), vec(1.0), 1.0)[0]     # 4 <= 50; norms[1] = 0 -> Lbar 0
     # m = 1: (3.29a) 2 e <= 50 holds for e = 2.5; (3.29b) 2 * 2.5 - 0 = 5 > 4 = L_Z0 e_1
-    violated, thr = r.check(st, 2, vec(0.0), vec(2.5))
+    violated, thr = r.check(st, 2, vec(0.0), vec(2.5), 2.0)
     assert violated and thr == pytest.approx(25.0)
     st = r.update(vec(10.0), None)
-    assert not r.check(st, 1, vec(0.0), vec(1.0))[0]
-    assert not r.check(st, 2, vec(0.0), vec(2.0))[0]     # 4 <= 4: equality allowed
+    assert not r.check(st, 1, vec(0.0), vec(1.0), 1.0)[0]
+    assert not r.check(st, 2, vec(0.0), vec(2.0), 2.0)[0]     # 4 <= 4: equality allowed
 
 
 # ------------------------------------------------------------------ (3.11)
@@ -123,21 +123,21 @@ def test_3_29b_alone_can_fire_when_3_29a_has_room():
 def test_feasibility_bound_triggers_and_caps_threshold():
     r = rule(feasibility=(0.3, 10.0, 10.0))
     st = r.update(vec(2.0), None)
-    violated, thr = r.check(st, 1, vec(1.0), vec(0.4))  # (3.29a) holds (1.6 <= 2) but 0.4 > 0.3
+    violated, thr = r.check(st, 1, vec(1.0), vec(0.4), 1.0)  # (3.29a) holds (1.6 <= 2) but 0.4 > 0.3
     assert violated and thr == pytest.approx(0.3)
     st = r.update(vec(2.0), None)
-    violated, thr = r.check(st, 1, vec(1.0), vec(0.25))
+    violated, thr = r.check(st, 1, vec(1.0), vec(0.25), 1.0)
     assert not violated and thr == pytest.approx(0.3)
     # where the feasibility bound is the larger one the threshold stays budget / L_Z
-    assert r.check(st, 2, vec(1.0), vec(0.1)) == (False, pytest.approx(1.25))
+    assert r.check(st, 2, vec(1.0), vec(0.1), 2.0) == (False, pytest.approx(1.25))
 
 
 def test_beyond_the_constants_always_triggers():
     r = rule()
     st = r.update(vec(2.0), None)
     for j in (1, 2, 3):
-        assert not r.check(st, j, vec(2.0), vec(0.0))[0]
-    violated, thr = r.check(st, 4, vec(2.0), vec(0.0))  # m = 3 >= len(L_Z)
+        assert not r.check(st, j, vec(2.0), vec(0.0), float(j))[0]
+    violated, thr = r.check(st, 4, vec(2.0), vec(0.0), 4.0)  # m = 3 >= len(L_Z)
     assert violated is True and math.isnan(thr)
 
 
@@ -145,7 +145,7 @@ def test_zero_error_never_violates_away_from_origin():
     r = rule()
     st = r.update(vec(1.0), None)
     for j in (1, 2, 3):
-        assert r.check(st, j, vec(1.0), np.zeros(2))[0] is False
+        assert r.check(st, j, vec(1.0), np.zeros(2), float(j))[0] is False
 
 
 # ------------------------------------------------------------------ validation
@@ -285,13 +285,75 @@ def test_predicted_states_budget_uses_the_plan():
     assert r.states == "predicted"
     s = r.update(ref[0], plan)
     # j = 1 (m = 0): budget sigma * ||z_0||^2 = 0.5 * 4 = 2 -> threshold 2 / L_Z[0] = 0.5
-    v, thr = r.check(s, 1, vec(5.0), vec(0.1))      # the measured state does not enter
+    v, thr = r.check(s, 1, vec(5.0), vec(0.1), 1.0)      # the measured state does not enter
     assert thr == pytest.approx(0.5) and not v
     # j = 2 (m = 1): budget 0.5 * (4 + 1) = 2.5 -> threshold 2.5 / 2
-    v, thr = r.check(s, 2, vec(9.0), vec(0.1))
+    v, thr = r.check(s, 2, vec(9.0), vec(0.1), 2.0)
     assert thr == pytest.approx(1.25) and not v
 
 
 def test_bad_states_option():
     with pytest.raises(ValueError, match="states"):
         CostDecreaseTrigger(L_Z=LZ, stage_lower=sq, sigma=0.5, states="bogus")
+
+
+@pytest.mark.parametrize("lz", [(float("nan"), 1.0), (1.0, float("inf")), (float("nan"),)])
+def test_non_finite_L_Z_raises(lz):
+    """A NaN would make L_Z e > budget always False: the rule would silently never fire."""
+    with pytest.raises(ValueError, match="L_Z"):
+        rule(L_Z=lz)
+
+
+@pytest.mark.parametrize("lz", ["4, 2, 1", 4.0, None])
+def test_L_Z_of_wrong_kind_raises(lz):
+    with pytest.raises(TypeError, match="L_Z"):
+        rule(L_Z=lz)
+
+
+def test_L_Z_of_two_dimensions_raises():
+    with pytest.raises(ValueError, match="L_Z"):
+        rule(L_Z=[[4.0, 2.0], [1.0, 1.0]])
+
+
+@pytest.mark.parametrize("feas", [(1.0, -0.1, 1.0), (1.0, float("nan"), 1.0), (float("inf"), 1.0, 1.0)])
+def test_bad_feasibility_constants_raise(feas):
+    with pytest.raises(ValueError, match="feasibility"):
+        rule(feasibility=feas)
+
+
+def test_feasibility_of_wrong_kind_raises():
+    with pytest.raises(TypeError, match="feasibility"):
+        rule(feasibility="1, 1, 1")
+
+
+def test_zero_feasibility_bound_is_allowed():
+    r = rule(feasibility=(0.0, 1.0, 1.0))
+    st = r.update(vec(2.0), None)
+    assert r.check(st, 1, vec(1.0), vec(1e-9), 1.0)[0] is True
+
+
+@pytest.mark.parametrize("sigma", ["0.5", None, [0.5]])
+def test_sigma_of_wrong_kind_raises_type_error(sigma):
+    with pytest.raises(TypeError, match="sigma"):
+        rule(sigma=sigma)
+
+
+def test_sigma_is_stored_as_float():
+    assert type(rule(sigma=np.float64(0.5)).sigma) is float
+
+
+def test_non_callable_stage_lower_raises():
+    with pytest.raises(TypeError, match="stage_lower must be callable"):
+        rule(stage_lower=2.0)
+
+
+def test_rule_is_frozen():
+    from dataclasses import FrozenInstanceError
+
+    with pytest.raises(FrozenInstanceError):
+        rule().sigma = 0.9
+
+
+def test_positional_construction_as_in_the_notebooks():
+    r = CostDecreaseTrigger([4, 2, 1], sq, 0.5, feasibility=[1, 1, 1])
+    assert r.L_Z == (4.0, 2.0, 1.0) and r.states == "predicted"

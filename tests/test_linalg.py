@@ -304,3 +304,144 @@ def test_check_psd_is_scale_invariant():
 def test_spectral_radius():
     assert spectral_radius(np.array([[0.0, 1.0], [-1.0, 0.0]])) == pytest.approx(1.0)
     assert spectral_radius(np.diag([0.3, -0.7])) == pytest.approx(0.7)
+
+
+# ------------------------------------------------------------ R + B'PB > 0 before the solve
+
+
+def _no_scipy(monkeypatch):
+    def boom(*args, **kwargs):
+        raise AssertionError("scipy.linalg.solve_discrete_are must not be called")
+
+    monkeypatch.setattr(scipy.linalg, "solve_discrete_are", boom)
+
+
+@pytest.mark.parametrize("func", [dare, dlqr])
+def test_R_plus_BPB_singular_for_every_P_is_refused_before_scipy(func, monkeypatch):
+    # two identical, unweighted inputs: v = (1, -1) has R v = 0 and B v = 0, so (R + B'PB) v = 0 for every P
+    _no_scipy(monkeypatch)
+    B = np.array([[1.0, 1.0], [0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"^R \+ B'PB must be positive definite.*for every P"):
+        func(0.5 * np.eye(2), B, np.eye(2), np.zeros((2, 2)))
+
+
+@pytest.mark.parametrize("func", [dare, dlqr])
+def test_R_plus_BPB_not_guaranteed_and_singular_names_it(func):
+    # R = 0 and Q = 0 with a stable A: P = 0, so R + B'PB = 0. scipy's "Reordering of (A, B) failed"
+    # is only the cause; the message leads with the condition
+    with pytest.raises(ValueError, match=r"^R \+ B'PB must be positive definite") as info:
+        func(0.5 * np.eye(2), np.eye(2), np.zeros((2, 2)), np.zeros((2, 2)))
+    assert "R + B'QB" in str(info.value)
+
+
+def test_singular_R_guaranteed_by_R_plus_BQB():
+    # R = 0, B invertible, Q > 0: the dead-beat gain K = -B^-1 A, and P = Q
+    A = np.array([[1.2, 0.3], [0.0, 0.8]])
+    sol = dlqr(A, np.eye(2), np.diag([2.0, 1.0]), np.zeros((2, 2)))
+    np.testing.assert_allclose(sol.P, np.diag([2.0, 1.0]), atol=1e-12)
+    np.testing.assert_allclose(sol.K, -A, atol=1e-12)
+
+
+def test_singular_R_not_guaranteed_but_R_plus_BPB_positive_is_solved():
+    # R = 0 and B'QB = 0 (u moves x2, Q weighs x1 only), yet P22 >= 1 > 0: x1+ = x1 + x2 costs
+    A, B = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[0.0], [1.0]])
+    Q, R = np.diag([1.0, 0.0]), np.zeros((1, 1))
+    sol = dlqr(A, B, Q, R)
+    np.testing.assert_allclose(sol.P, [[2.0, 1.0], [1.0, 1.0]], atol=1e-9)
+    np.testing.assert_allclose(sol.K, [[-1.0, -2.0]], atol=1e-9)
+    assert spectral_radius(A + B @ sol.K) < 1e-6   # dead-beat
+    assert np.linalg.norm(dare_residual(A, B, Q, R, sol.P)) < 1e-9
+
+
+# ---------------------------------------------------------- scaling: no underflow, no overflow
+
+UA = np.array([[1.1, 0.2], [0.0, 0.9]])   # unstable
+SA = np.diag([0.5, 0.3])                  # stable
+B1 = np.array([[1.0], [0.5]])
+
+
+@pytest.mark.parametrize("A", [UA, SA], ids=["unstable", "stable"])
+@pytest.mark.parametrize("c", [1e-300, 1e-200, 1e-100, 1e100, 1e200, 1e300])
+def test_dare_is_homogeneous_in_Q_and_R(A, c):
+    P1 = dare(A, B1, np.eye(2), np.eye(1))
+    P = dare(A, B1, c * np.eye(2), c * np.eye(1))
+    np.testing.assert_allclose(P / c, P1, rtol=1e-10)
+    np.testing.assert_allclose(dlqr(A, B1, c * np.eye(2), c * np.eye(1)).K, dlqr(A, B1, np.eye(2), np.eye(1)).K,
+                               rtol=1e-8, atol=1e-12)
+
+
+def test_dare_tiny_Q_stable_plant_is_not_zero():
+    # Q = 1e-200 I, R = 1: K ~ 0 and P ~ 1e-200 dlyap(A, I); scipy alone returns P = 0 here
+    P = dare(SA, B1, 1e-200 * np.eye(2), np.eye(1))
+    np.testing.assert_allclose(P / 1e-200, dlyap(SA, np.eye(2)), rtol=1e-10)
+
+
+def test_dare_tiny_Q_unstable_plant_is_the_Q_to_zero_limit():
+    # Q -> 0 with an unstable plant: the least-control-energy solution (the one for Q = 0)
+    P = dare(UA, B1, 1e-200 * np.eye(2), np.eye(1))
+    np.testing.assert_allclose(P, dare(UA, B1, np.zeros((2, 2)), np.eye(1)), rtol=1e-10)
+
+
+@pytest.mark.parametrize("c", [1.0, 1e-200, 1e200])
+def test_dare_wrong_solution_is_caught_at_any_scale(c, monkeypatch):
+    # a solver that returns P = 0 (what scipy does for tiny data) must not pass the residual check
+    monkeypatch.setattr(scipy.linalg, "solve_discrete_are", lambda *a, **k: np.zeros((2, 2)))
+    with pytest.raises(linalg.ResidualError, match="dare residual"):
+        dare(SA, B1, c * np.eye(2), c * np.eye(1))
+
+
+@pytest.mark.parametrize("c", [1e-300, 1e-200, 2.0**-700, 1e200, 1e300])
+def test_dlyap_is_homogeneous_in_Q(c):
+    A = np.array([[0.5, 0.1], [0.0, 0.3]])
+    np.testing.assert_allclose(dlyap(A, c * np.eye(2)) / c, dlyap(A, np.eye(2)), rtol=1e-13)
+
+
+def test_dlyap_wrong_solution_is_caught_at_any_scale(monkeypatch):
+    monkeypatch.setattr(scipy.linalg, "solve_discrete_lyapunov", lambda a, q: np.zeros_like(q))
+    with pytest.raises(linalg.ResidualError, match="dlyap residual"):
+        dlyap(0.5 * np.eye(2), 1e-200 * np.eye(2))
+
+
+def test_relative_residual_cannot_underflow_or_overflow():
+    tiny, huge = 1e-200 * np.ones((2, 2)), 1e200 * np.ones((2, 2))
+    assert np.linalg.norm(tiny) == 0.0  # the naive norm underflows
+    assert linalg.relative_residual(tiny, tiny) == pytest.approx(1.0)
+    assert linalg.relative_residual(1e-10 * huge, huge) == pytest.approx(1e-10)
+    assert linalg.relative_residual(np.full((2, 2), np.nan), np.eye(2)) == math.inf
+    assert linalg.relative_residual(np.array([[3e-200, 4e-200]]), np.zeros((1, 2))) == pytest.approx(5e-200)
+
+
+# --------------------------------------------------------------- complex, empty, other kinds
+
+
+@pytest.mark.parametrize("func", [dare, dlqr, python_control_dlqr])
+@pytest.mark.parametrize("name", ["A", "B", "Q", "R"])
+def test_complex_matrices_are_refused(func, name):
+    kw = {k: v.astype(complex) if k == name else v for k, v in GOOD.items()}
+    with pytest.raises(ValueError, match=rf"^{name} must be real"):
+        func(**kw)
+
+
+@pytest.mark.parametrize("func", [dare, dlqr])
+def test_empty_matrices_are_refused(func):
+    with pytest.raises(ValueError, match="A must not be empty"):
+        func(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((0, 0)), np.eye(1))
+
+
+def test_dlyap_complex_and_string_arguments():
+    with pytest.raises(ValueError, match="A must be real"):
+        dlyap(0.5j * np.eye(2), np.eye(2))
+    with pytest.raises(ValueError, match="Q must be real"):
+        dlyap(0.5 * np.eye(2), np.eye(2) + 0j)
+    with pytest.raises(TypeError, match="Q must be an array of real numbers"):
+        dlyap(0.5 * np.eye(2), "identity")
+
+
+def test_spectral_radius_and_check_stabilizable_validate():
+    with pytest.raises(ValueError, match="M must be square"):
+        spectral_radius(np.ones((2, 3)))
+    with pytest.raises(ValueError, match="M must be real"):
+        spectral_radius([[1j]])
+    linalg.check_stabilizable([[2.0]], [[1.0]])  # lists are fine
+    with pytest.raises(ValueError, match="B must have shape"):
+        linalg.check_stabilizable(np.eye(2), np.ones((3, 1)))

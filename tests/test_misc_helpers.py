@@ -98,23 +98,3 @@ def test_error_recorded_at_forced_update():
     res = simulate(lambda x, u: x, controller, RelativeErrorTrigger(1e9), np.zeros(1), 5)
     np.testing.assert_array_equal(res.trigger_instants, [0, 2, 4])
     assert res.errors[2, 0] == pytest.approx(1.0) and res.errors[4, 0] == pytest.approx(1.0)
-
-
-def test_chapter2_checks():
-    from etmpc import boundary_decrease_ratio, check_lti_iss_gains, worst_error_bound_ratio
-    from etmpc import dlqr
-
-    ex = models.example_2_40()
-    s = dlqr(ex.A, ex.B, ex.Q, ex.R)
-    Acl = ex.A + ex.B @ s.K
-    Qt = s.P - Acl.T @ s.P @ Acl
-    g = theory.lti_iss_gains(ex.A, ex.B, s.K, s.P, Qt)
-    c = check_lti_iss_gains(ex.A, ex.B, s.K, s.P, Qt, g, n_samples=300)
-    assert c.identity_error < 1e-12 and c.inequality_holds
-    mu = theory.event_threshold(g, 0.98)
-    assert boundary_decrease_ratio(ex.A, ex.B, s.K, s.P, g, mu, 0.98, n_states=30) >= 1 - 1e-9
-    # far beyond the ISS threshold the decrease is lost for some direction of e
-    assert boundary_decrease_ratio(ex.A, ex.B, s.K, s.P, g, 40 * mu, 0.98, n_states=30) < 1
-    c240 = theory.assumption1_lti(ex.A, ex.B, s.K, s.P)
-    assert worst_error_bound_ratio(ex.A, ex.B, s.K, lambda k: theory.error_bound(c240.L, k, "printed")) > 1
-    assert worst_error_bound_ratio(ex.A, ex.B, s.K, lambda k: theory.error_bound(c240.L, k)) <= 1

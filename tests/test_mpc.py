@@ -1,4 +1,4 @@
-"""Tests of etmpc.mpc.LinearMPC and etmpc.estimates."""
+"""Tests of etmpc.control.linear.LinearMPC and etmpc.analysis.estimates."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from etmpc import models
 from etmpc import MPCISSConstants, estimate_mpc_iss_constants
 from etmpc import dlqr, dlyap
-from etmpc import LinearMPC, MPCSolution
+from etmpc import LinearMPC, LinearMPCSettings, Solution, lyapunov_terminal_mpc
 from etmpc import SolveError as MPCSolveError
 from etmpc import simulate
 from etmpc import PeriodicTrigger, RelativeErrorTrigger
@@ -78,7 +78,7 @@ def test_N1_terminal_cost_on_x1_by_hand():
 def test_solution_structure(constrained):
     x = SC.x0
     s = constrained.solve(x)
-    assert isinstance(s, MPCSolution)
+    assert isinstance(s, Solution)
     assert s.inputs.shape == (SC.N, 1)
     assert s.states.shape == (SC.N + 1, 2)
     assert s.gradient.shape == (2,)
@@ -334,3 +334,91 @@ def test_lyapunov_terminal_mpc_factory():
     assert np.all(np.abs(mpc.solve(ex.x0).inputs) <= ex.u_max + 1e-7)
     with pytest.raises(ValueError, match="Schur"):
         lyapunov_terminal_mpc(np.array([[1.1]]), np.eye(1), np.eye(1), np.eye(1), 3, 1.0)
+
+
+# ---------------------------------------------------------------------- settings, inaccurate solutions
+
+
+def test_inaccurate_solution_is_refused_by_default():
+    # SCS stopped after 50 iterations reports optimal_inaccurate with |u| = 1.75 > u_max = 1
+    opts = {"max_iters": 50}
+    refuse = LinearMPC(SC.A, SC.B, SC.Q, SC.R, N=SC.N, P=SC_P, u_bounds=(-1, 1), solver="SCS", solver_options=opts)
+    with pytest.raises(MPCSolveError) as info:
+        refuse.solve(SC.x0, k=5)
+    err = info.value
+    assert err.status == "optimal_inaccurate" and err.k == 5
+    assert "status 'optimal_inaccurate'" in str(err) and "accept_inaccurate" in str(err)
+    accept = LinearMPC(SC.A, SC.B, SC.Q, SC.R, N=SC.N, P=SC_P, u_bounds=(-1, 1),
+                       settings=LinearMPCSettings(solver="SCS", solver_options=opts, accept_inaccurate=True))
+    sol = accept.solve(SC.x0)
+    assert sol.status == "optimal_inaccurate" and np.abs(sol.inputs).max() > 1.0 + 1e-3
+
+
+def test_other_non_optimal_status_raises_naming_it():
+    mpc = LinearMPC(SC.A, SC.B, SC.Q, SC.R, N=SC.N, P=SC_P, u_bounds=(-1, 1), solver="OSQP",
+                    solver_options={"max_iter": 5})
+    with pytest.raises(MPCSolveError, match=r"status 'user_limit' from OSQP") as info:
+        mpc.solve(SC.x0)
+    assert info.value.status == "user_limit"
+
+
+def test_settings_object_and_plain_arguments():
+    mpc = LinearMPC(SC.A, SC.B, SC.Q, SC.R, 3, settings=LinearMPCSettings(solver="OSQP"))
+    assert mpc.solver == "OSQP" and mpc.solver_options == {} and mpc.settings.accept_inaccurate is False
+    plain = LinearMPC(SC.A, SC.B, SC.Q, SC.R, 3, solver="OSQP", solver_options={"eps_abs": 1e-9})
+    assert plain.settings == LinearMPCSettings(solver="OSQP", solver_options={"eps_abs": 1e-9})
+    with pytest.raises(ValueError, match="either settings or solver"):
+        LinearMPC(SC.A, SC.B, SC.Q, SC.R, 3, solver="OSQP", settings=LinearMPCSettings())
+    with pytest.raises(TypeError, match="settings must be a LinearMPCSettings"):
+        LinearMPC(SC.A, SC.B, SC.Q, SC.R, 3, settings={"solver": "OSQP"})
+    with pytest.raises(ValueError, match="installed solvers"):
+        LinearMPCSettings(solver="NO_SUCH_SOLVER")
+    with pytest.raises(TypeError, match="solver must be a str"):
+        LinearMPCSettings(solver=1)
+    with pytest.raises(TypeError, match="solver_options must be a dict"):
+        LinearMPCSettings(solver_options=[("verbose", True)])
+    with pytest.raises(TypeError, match="accept_inaccurate must be a bool"):
+        LinearMPCSettings(accept_inaccurate=1)
+
+
+# ---------------------------------------------------------------------- a plain class, k, multipliers
+
+
+def test_plain_class_with_the_dataclass_parameters():
+    import dataclasses
+    assert not dataclasses.is_dataclass(LinearMPC)
+    # positional order and defaults as before: A, B, Q, R, N, P, u_bounds, x_bounds, terminal_set, solver, options
+    H = np.vstack([np.eye(2), -np.eye(2)])
+    mpc = LinearMPC(SC.A, SC.B, SC.Q, SC.R, 4, SC_P, (-1, 1), (-10, 10), (H, 10 * np.ones(4)), "CLARABEL", {})
+    for name in ("A", "B", "Q", "R", "P"):
+        assert isinstance(getattr(mpc, name), np.ndarray)
+    assert (mpc.N, mpc.n, mpc.m) == (4, 2, 1)
+    assert mpc.u_bounds == (-1, 1) and mpc.x_bounds == (-10, 10) and mpc.terminal_set[0] is H
+    assert mpc.solver == "CLARABEL" and mpc.solver_options == {}
+    np.testing.assert_array_equal(LinearMPC(SC.A, SC.B, SC.Q, SC.R, 2).P, np.zeros((2, 2)))
+
+
+def test_k_is_recorded_and_multipliers_follow_the_layout(constrained):
+    sol = constrained.solve(SC.x0, k=12)
+    assert sol.k == 12 and sol.iterations is not None and sol.solve_time > 0
+    layout = {name: (a, b) for name, a, b in constrained.constraint_layout}
+    assert layout["initial"] == (0, 2) and sol.lam_g.size == constrained.constraint_layout[-1][2]
+    a, b = layout["u_lower"]
+    lower = sol.lam_g[a:b]  # multipliers of u >= -1: nonzero exactly where u saturates at -1
+    np.testing.assert_array_equal(lower > 1e-6, sol.inputs[:, 0] < -1 + 1e-7)
+    np.testing.assert_array_equal(sol.gradient, -sol.lam_g[:2])
+    with pytest.raises(ValueError, match="k must be a non-negative integer"):
+        constrained.solve(SC.x0, k=True)
+
+
+@pytest.mark.parametrize("x", [[np.nan, 0.0], [0.0, np.inf]])
+def test_non_finite_state_is_rejected(constrained, x):
+    with pytest.raises(ValueError, match="x must be finite"):
+        constrained.solve(x)
+
+
+def test_lyapunov_terminal_mpc_checks_u_max():
+    with pytest.raises(ValueError, match="u_max must be positive"):
+        lyapunov_terminal_mpc(SC.A, SC.B, SC.Q, SC.R, 3, 0.0)
+    with pytest.raises(TypeError, match="u_max must be a real number"):
+        lyapunov_terminal_mpc(SC.A, SC.B, SC.Q, SC.R, 3, "1")

@@ -1,4 +1,4 @@
-"""Tests of etmpc.nmpc (nonlinear MPC of (3.5a)-(3.5b) with CasADi)."""
+"""Tests of etmpc.control.nonlinear (nonlinear MPC of (3.5a)-(3.5b) with CasADi)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from etmpc import NMPCSettings, NMPCSolution, NonlinearMPC, available_solvers
+from etmpc import NMPCSettings, NonlinearMPC, Solution, available_solvers
 from etmpc import SolveError as NMPCSolveError
 from etmpc import Plan
 from etmpc import simulate
@@ -78,7 +78,7 @@ def test_unconstrained_linear_quadratic_equals_lqr(N):
     mpc = lqr_mpc(N)
     for x in STATES:
         sol = mpc.solve(x)
-        assert isinstance(sol, NMPCSolution) and sol.success
+        assert isinstance(sol, Solution) and sol.success
         assert sol.inputs.shape == (N, 1) and sol.states.shape == (N + 1, 2)
         np.testing.assert_allclose(sol.inputs[0], K @ x, atol=1e-6)
         us, xs = lqr_closed_loop(x, N)
@@ -285,7 +285,7 @@ def test_infeasible_initial_state_for_state_constraints_raises():
         u_bounds=(-0.5, 0.5), state_constraints=lambda x: 1 - x,
     )
     assert mpc.solve([1.2]).success
-    with pytest.raises(NMPCSolveError, match=r"x = \[3\.0\], k = 4: ipopt status 'Infeasible_Problem_Detected'"):
+    with pytest.raises(NMPCSolveError, match=r"x = \[3\.0\], k = 4: status 'Infeasible_Problem_Detected' \(ipopt, "):
         mpc.solve([3.0], k=4)
 
 
@@ -353,7 +353,7 @@ def test_bad_state():
         mpc.solve([np.nan, 1.0])
     with pytest.raises(ValueError, match="x must be finite"):
         mpc.solve([np.inf, 1.0])
-    with pytest.raises(ValueError, match="k must be an integer"):
+    with pytest.raises(ValueError, match="k must be a non-negative integer"):
         mpc.solve([1.0, 0.0], k=1.5)
     with pytest.raises(ValueError, match="terminal_level"):
         mpc.solve([1.0, 0.0], terminal_level=1.0)
@@ -370,13 +370,13 @@ def test_bad_settings_and_arguments():
         NMPCSettings(solver="snopt-ish")
     with pytest.raises(ValueError, match="max_iter"):
         NMPCSettings(max_iter=0)
-    with pytest.raises(ValueError, match="solver_options"):
+    with pytest.raises(TypeError, match="solver_options"):
         NMPCSettings(solver_options=[("a", 1)])
-    with pytest.raises(ValueError, match="settings"):
+    with pytest.raises(TypeError, match="settings"):
         lqr_mpc(2, settings={"solver": "ipopt"})
     with pytest.raises(ValueError, match="n must be a positive integer"):
         NonlinearMPC(lin, 0, 1, 2, quad_stage)
-    with pytest.raises(ValueError, match="f must be callable"):
+    with pytest.raises(TypeError, match="f must be callable"):
         NonlinearMPC(A, 2, 1, 2, quad_stage)
     with pytest.raises(ValueError, match="f must return 3 entries"):
         NonlinearMPC(lambda x, u: x[:2], 3, 1, 2, lambda x, u: ca.sumsqr(x))
@@ -438,3 +438,80 @@ def test_controller_in_closed_loop_algorithm_2():
     # nominal plant: the states follow the predictions, so the error stays ~0
     assert np.max(res.error_norms) < 1e-8
     assert abs(res.x[-1, 0]) < abs(res.x[0, 0])
+
+
+# ------------------------------------------------------------ 9. settings, tightening forms, multipliers
+
+
+ACCEPTABLE = {"ipopt.tol": 1e-30, "ipopt.acceptable_tol": 1e-2, "ipopt.acceptable_iter": 1}
+
+
+def test_accept_inaccurate_decides_on_ipopts_acceptable_level():
+    ok = pendulum_mpc(N=10, solver_options=ACCEPTABLE)
+    assert ok.settings.accept_inaccurate is True  # the default: Chapter 3's runs accept it
+    assert ok.solve([0.8, 0.0]).status == "Solved_To_Acceptable_Level"
+    strict = pendulum_mpc(N=10, solver_options=ACCEPTABLE, accept_inaccurate=False)
+    with pytest.raises(NMPCSolveError, match="status 'Solved_To_Acceptable_Level'") as info:
+        strict.solve([0.8, 0.0], k=3)
+    assert info.value.k == 3 and info.value.iterations > 0
+    with pytest.raises(TypeError, match="accept_inaccurate must be a bool"):
+        NMPCSettings(accept_inaccurate="no")
+    with pytest.raises(TypeError, match="warm_start must be a bool"):
+        NMPCSettings(warm_start=1)
+    with pytest.raises(TypeError, match="solver must be a str"):
+        NMPCSettings(solver=None)
+
+
+def test_tightening_array_gives_default_margins():
+    N = 8
+    margins = (0.03 * np.arange(1, N + 1))[None, :]
+    per_solve = _bounded_double_integrator(N)
+    default = NonlinearMPC(
+        lambda x, u: ca.vertcat(x[0] + 0.1 * x[1], x[1] + 0.1 * u[0]), 2, 1, N,
+        stage_cost=lambda x, u: (x[0] - 2) ** 2 + 0.01 * u[0] ** 2,
+        terminal_cost=lambda x: 10 * (x[0] - 2) ** 2, u_bounds=(-5, 5),
+        state_constraints=lambda x: 1 - x[0], tightening=margins,
+    )
+    assert default.tightening is True
+    np.testing.assert_array_equal(default.margins, margins)
+    x0 = [0.5, 1.0]
+    a, b = default.solve(x0), per_solve.solve(x0, margins=margins)
+    np.testing.assert_allclose(a.inputs, b.inputs, atol=1e-8)
+    # margins= per solve still overrides; set_tightening changes the default
+    np.testing.assert_allclose(default.solve(x0, margins=0.0).inputs, per_solve.solve(x0).inputs, atol=1e-8)
+    default.set_tightening(None)
+    np.testing.assert_array_equal(default.margins, np.zeros((1, N)))
+    per_solve.set_tightening(0.3)
+    assert np.all(per_solve.solve(x0).states[1:, 0] <= 0.7 + 1e-6)
+    with pytest.raises(ValueError, match="set_tightening needs an MPC built with tightening"):
+        lqr_mpc(2).set_tightening(0.1)
+    with pytest.raises(ValueError, match=r"margins must have shape \(1, 8\)"):
+        per_solve.set_tightening(np.zeros((2, 8)))
+    with pytest.raises(ValueError, match="tightening needs state_constraints"):
+        lqr_mpc(2, tightening=np.zeros((1, 2)))
+    assert lqr_mpc(2, tightening=None).tightening is False
+
+
+def test_solution_carries_multipliers_gradient_and_parameters():
+    mpc = _bounded_double_integrator(4)
+    sol = mpc.solve([0.5, 1.0], margins=0.1, k=2)
+    ocp = mpc.transcription
+    assert sol.lam_g.shape == ocp.lbg.shape and sol.lam_x.shape == ocp.lbx.shape
+    np.testing.assert_array_equal(sol.parameters, ocp.pack(np.array([0.5, 1.0]), np.full((1, 4), 0.1), None))
+    assert sol.gradient.shape == (2,) and sol.k == 2
+    # the state constraint is active somewhere: its multiplier is nonzero there (g >= 0: lam <= 0)
+    lam = np.concatenate([sol.lam_g[b.rows] for b in ocp.blocks if b.name == "state_constraints"])
+    assert lam.min() < -1e-6
+
+
+def test_argument_kinds():
+    with pytest.raises(TypeError, match="stage_cost must be callable"):
+        NonlinearMPC(lin, 2, 1, 2, "x'Qx")
+    with pytest.raises(TypeError, match="terminal_cost must be callable"):
+        NonlinearMPC(lin, 2, 1, 2, quad_stage, P)
+    with pytest.raises(TypeError, match="n must be a positive integer"):
+        NonlinearMPC(lin, "2", 1, 2, quad_stage)
+    with pytest.raises(TypeError, match="terminal_set must be a pair"):
+        lqr_mpc(2, terminal_set=P)
+    with pytest.raises(ValueError, match="terminal_level given without terminal_set"):
+        lqr_mpc(2, terminal_level=1.0)

@@ -14,7 +14,8 @@ from etmpc import SolveError as MPCSolveError
 from etmpc import (
     pwa_trigger,
     PWAMPC,
-    PWAMPCSolution,
+    PWAMPCSettings,
+    Solution,
     PWASystem,
     PWATriggerConstants,
     bemporad_morari_pwa,
@@ -153,7 +154,7 @@ def test_milp_matches_brute_force(mpcs, N, points, p):
     grid = np.linspace(-1.0, 1.0, points)
     for x0 in STATES:
         sol = mpc.solve(x0)
-        assert isinstance(sol, PWAMPCSolution) and sol.status == cp.OPTIMAL
+        assert isinstance(sol, Solution) and sol.status == cp.OPTIMAL
         assert sol.inputs.shape == (N, 1) and sol.states.shape == (N + 1, 2) and sol.modes.shape == (N,)
         bf = brute_force(x0, N, grid, p)
         assert sol.cost <= bf + TOL, (x0, sol.cost, bf)
@@ -351,3 +352,61 @@ def test_norm_inequalities_on_samples(p):
         assert np.max(nQ / nx) >= 0.99 * k.Q_norm and np.max(nP / nx) >= 0.99 * k.xi
         sv = np.linalg.svd(Qm, compute_uv=False)
         assert k.q == pytest.approx(sv.min() / (np.sqrt(Qm.shape[0]) if p == np.inf else 1.0))
+
+
+# ------------------------------------------------------------------ plain class, settings, validation
+
+
+def test_plain_class_attributes_and_k():
+    import dataclasses
+    assert not dataclasses.is_dataclass(PWAMPC)
+    mpc = make(3, np.inf)
+    assert (mpc.N, mpc.n, mpc.m, mpc.s, mpc.p) == (3, 2, 1, 2, np.inf)
+    assert mpc.norm == np.inf and mpc.u_bounds == EX.u_bounds and mpc.x_bounds == EX.x_bounds
+    assert mpc.boundary_eps == 1e-5 and mpc.solver == "HIGHS" and mpc.solver_options == {}
+    np.testing.assert_array_equal(mpc.tightening, np.zeros(2))
+    sol = mpc.solve(STATES[0], k=9)
+    assert sol.k == 9 and sol.status == "optimal" and sol.modes.dtype.kind == "i"
+    assert mpc.controller()(STATES[0], 4).status == "optimal"
+
+
+@pytest.mark.parametrize("flag", [None, False, True])
+def test_tightening_flags_start_from_zero_radii(flag):
+    mpc = make(3, tightening=flag)
+    np.testing.assert_array_equal(mpc.tightening, np.zeros(2))
+    mpc.set_tightening([0.1, 0.2])
+    np.testing.assert_array_equal(mpc.tightening, [0.1, 0.2])
+
+
+@pytest.mark.parametrize("kw,exc,match", [
+    (dict(u_bounds=(-np.inf, 1.0)), ValueError, "u_bounds must be finite"),
+    (dict(x_bounds=(-10.0, np.inf)), ValueError, "x_bounds must be finite"),
+    (dict(boundary_eps=-1e-3), ValueError, "boundary_eps must be >= 0"),
+    (dict(boundary_eps="small"), TypeError, "boundary_eps must be a real number"),
+    (dict(N=True), ValueError, "N must be a positive integer"),
+    (dict(tightening=[0.1, -0.1]), ValueError, "radii must be finite and >= 0"),
+    (dict(terminal_set=np.eye(2)), TypeError, r"terminal_set must be a pair \(H, h\)"),
+    (dict(settings={"solver": "HIGHS"}), TypeError, "settings must be a PWAMPCSettings"),
+    (dict(solver="SCIPY", settings=PWAMPCSettings()), ValueError, "either settings or solver"),
+    (dict(system="bm"), TypeError, "system must be a PWASystem"),
+])
+def test_bad_arguments_name_themselves(kw, exc, match):
+    base = dict(system=S, Q=Q, R=R, N=3, u_bounds=EX.u_bounds, x_bounds=EX.x_bounds)
+    base.update(kw)
+    with pytest.raises(exc, match=match):
+        PWAMPC(**base)
+
+
+def test_bad_states():
+    mpc = make(2)
+    with pytest.raises(ValueError, match="x must be finite"):
+        mpc.solve([np.nan, 0.0])
+    with pytest.raises(ValueError, match=r"x must have shape \(2,\)"):
+        mpc.solve([0.0])
+
+
+def test_settings_object():
+    mpc = PWAMPC(S, Q, R, 2, u_bounds=EX.u_bounds, x_bounds=EX.x_bounds,
+                 settings=PWAMPCSettings(solver_options={"mip_feasibility_tolerance": 1e-8}))
+    assert mpc.solver == "HIGHS" and mpc.solver_options == {"mip_feasibility_tolerance": 1e-8}
+    assert mpc.solve(STATES[0]).status == "optimal"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -10,7 +12,8 @@ from matplotlib.figure import Figure
 from etmpc import models
 from etmpc import dlqr
 from etmpc import Plan
-from etmpc import Agent, ClosedLoopResult, simulate, simulate_decentralized, state_feedback
+from etmpc import Agent, ClosedLoopResult, NonFiniteStateError, SolveError, simulate, simulate_decentralized
+from etmpc import state_feedback
 from etmpc import PeriodicTrigger, RelativeErrorTrigger, SelfTrigger
 
 A = np.array([[1.0, 0.1], [0.0, 1.0]])
@@ -358,3 +361,240 @@ def test_decentralized_agents_must_partition_the_state():
         simulate_decentralized(plant, [Agent(state_feedback(k1), PeriodicTrigger(1), (0, 1))], np.zeros(4), 3)
     with pytest.raises(ValueError, match="non-empty"):
         simulate_decentralized(plant, [], np.zeros(4), 3)
+
+
+# ------------------------------------------------------------------------ time base
+
+
+def test_time_axis_default_and_dt():
+    res = simulate(plant, state_feedback(K), PeriodicTrigger(2), X0, 6)
+    np.testing.assert_array_equal(res.t, np.arange(7.0))
+    assert res.dt == 1.0
+    res = simulate(plant, state_feedback(K), PeriodicTrigger(2), X0, 6, dt=0.25)
+    np.testing.assert_allclose(res.t, 0.25 * np.arange(7))
+    assert res.t.shape == (res.steps + 1,) and res.dt == 0.25
+    np.testing.assert_allclose(res.trigger_times, [0.0, 0.5, 1.0])
+
+
+def test_dt_changes_nothing_but_the_time_axis():
+    a = simulate(plant, state_feedback(K), RelativeErrorTrigger(0.3), X0, 30)
+    b = simulate(plant, state_feedback(K), RelativeErrorTrigger(0.3), X0, 30, dt=0.1)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.triggered, b.triggered)
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.1, float("nan"), float("inf")])
+def test_bad_dt_value(dt):
+    with pytest.raises(ValueError, match="dt"):
+        simulate(plant, state_feedback(K), PeriodicTrigger(1), X0, 3, dt=dt)
+
+
+def test_bad_dt_kind():
+    with pytest.raises(TypeError, match="dt"):
+        simulate(plant, state_feedback(K), PeriodicTrigger(1), X0, 3, dt="0.1")
+
+
+def test_result_built_by_hand_gets_a_time_axis():
+    res = ClosedLoopResult(x=np.zeros((3, 1)), u=np.zeros((2, 1)), w=np.zeros((2, 1)), errors=np.zeros((2, 1)),
+                           thresholds=np.full(2, np.nan), triggered=np.array([True, False]), n_evaluations=1,
+                           controller_time=0.0, costs=np.full(2, np.nan), rule="r", dt=0.5)
+    np.testing.assert_array_equal(res.t, [0.0, 0.5, 1.0])
+    assert res.statuses == ()
+    with pytest.raises(ValueError, match="t must have shape"):
+        ClosedLoopResult(x=np.zeros((3, 1)), u=np.zeros((2, 1)), w=np.zeros((2, 1)), errors=np.zeros((2, 1)),
+                         thresholds=np.full(2, np.nan), triggered=np.array([True, False]), n_evaluations=1,
+                         controller_time=0.0, costs=np.full(2, np.nan), rule="r", t=[0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class Recorder:
+    """A rule that records (j, tau) of every check and fires every `period` steps."""
+
+    period: int
+    seen: list
+    name: str = "recorder"
+
+    def update(self, x_i, plan):
+        return None
+
+    def check(self, state, j, x, e, tau):
+        self.seen.append((j, tau))
+        return j >= self.period, float("nan")
+
+
+def test_rules_receive_elapsed_time_tau_equal_j_dt():
+    seen = []
+    simulate(plant, state_feedback(K), Recorder(3, seen), X0, 9, dt=0.2)
+    assert [j for j, _ in seen] == [1, 2, 3, 1, 2, 3, 1, 2]   # updates at 0, 3, 6
+    np.testing.assert_allclose([tau for _, tau in seen], [0.2 * j for j, _ in seen])
+
+
+def test_decentralized_result_has_time_axis():
+    plant4, _, B4 = _coupled_linear()
+    agents = [Agent(state_feedback(np.array([[-0.5, 0.0]])), PeriodicTrigger(2), (0, 1)),
+              Agent(state_feedback(np.array([[-0.5, 0.0]])), PeriodicTrigger(3), (2, 3))]
+    res = simulate_decentralized(plant4, agents, np.ones(4), 6, dt=0.5)
+    np.testing.assert_allclose(res.t, 0.5 * np.arange(7))
+    for a in res.agents:
+        np.testing.assert_allclose(a.t, res.t)
+
+
+# ------------------------------------------------------------------ solver statuses
+
+
+def status_controller(statuses):
+    """Held feedback whose plans carry a status from the list, in turn."""
+    it = iter(statuses)
+
+    def ctrl(x, k):
+        return Plan(inputs=(K @ x)[None, :], reference=x[None, :], hold=True, status=next(it))
+
+    return ctrl
+
+
+def test_statuses_are_recorded_per_evaluation():
+    res = simulate(plant, status_controller(["optimal", "optimal_inaccurate", "optimal", "x"]),
+                   PeriodicTrigger(3), X0, 9)
+    assert res.statuses == ("optimal", "optimal_inaccurate", "optimal")
+    assert len(res.statuses) == len(res.plans) == res.trigger_instants.size
+
+
+def test_statuses_none_without_a_solver():
+    res = simulate(plant, state_feedback(K), PeriodicTrigger(2), X0, 6)
+    assert res.statuses == (None, None, None)
+
+
+# ------------------------------------------------------------- failures keep the run
+
+
+def failing_controller(fail_at):
+    def ctrl(x, k):
+        if k == fail_at:
+            raise SolveError("infeasible", x=x, status="infeasible")
+        return Plan(inputs=(K @ x)[None, :], reference=x[None, :], hold=True, status="optimal")
+
+    return ctrl
+
+
+def test_solve_error_carries_k_x_status_and_partial():
+    with pytest.raises(SolveError) as info:
+        simulate(plant, failing_controller(6), PeriodicTrigger(3), X0, 12, dt=0.5)
+    exc = info.value
+    assert exc.k == 6 and exc.status == "infeasible"
+    part = exc.partial
+    assert isinstance(part, ClosedLoopResult)
+    assert part.steps == 6 and part.x.shape == (7, 2) and part.t.shape == (7,)
+    np.testing.assert_array_equal(part.x[-1], exc.x)
+    np.testing.assert_allclose(part.t, 0.5 * np.arange(7))
+    np.testing.assert_array_equal(part.trigger_instants, [0, 3])
+    assert part.statuses == ("optimal", "optimal")
+    # the partial run is the full run's beginning
+    full = simulate(plant, failing_controller(-1), PeriodicTrigger(3), X0, 12)
+    np.testing.assert_array_equal(part.x, full.x[:7])
+    np.testing.assert_array_equal(part.u, full.u[:6])
+
+
+def test_solve_error_at_the_first_step_has_an_empty_partial():
+    with pytest.raises(SolveError) as info:
+        simulate(plant, failing_controller(0), PeriodicTrigger(1), X0, 4)
+    part = info.value.partial
+    assert part.steps == 0 and part.x.shape == (1, 2) and part.n_evaluations == 0
+
+
+def test_solve_error_in_a_decentralized_run_keeps_both_agents():
+    plant4, _, _ = _coupled_linear()
+    k1 = np.array([[-0.5, 0.0]])
+
+    def bad(x, k):
+        if k == 4:
+            raise SolveError("boom", status="error")
+        return state_feedback(k1)(x, k)
+
+    agents = [Agent(state_feedback(k1), PeriodicTrigger(1), (0, 1)), Agent(bad, PeriodicTrigger(2), (2, 3))]
+    with pytest.raises(SolveError) as info:
+        simulate_decentralized(plant4, agents, np.ones(4), 10)
+    part = info.value.partial
+    assert info.value.k == 4 and info.value.x.shape == (2,)
+    assert part.x.shape == (5, 4) and part.u.shape == (4, 2)
+    assert [a.steps for a in part.agents] == [4, 4]       # the first agent's row of step 4 is dropped
+    np.testing.assert_array_equal(part.agents[0].trigger_instants, [0, 1, 2, 3])
+
+
+def test_non_finite_state_keeps_the_run():
+    big = 1e200 * np.eye(2)
+    with np.errstate(over="ignore"), pytest.raises(NonFiniteStateError, match="non-finite") as info:
+        simulate(lambda x, u: big @ x, state_feedback(np.zeros((1, 2))), PeriodicTrigger(1), X0, 50)
+    exc = info.value
+    assert isinstance(exc, FloatingPointError)
+    assert exc.k == 2 and not np.all(np.isfinite(exc.x))
+    assert exc.partial.steps == 2 and exc.partial.x.shape == (3, 2)
+    np.testing.assert_array_equal(exc.partial.x[-1], exc.x)
+
+
+# ------------------------------------------------------------------- bad input kinds
+
+
+def test_plant_returning_a_scalar_does_not_broadcast():
+    with pytest.raises(ValueError, match="plant returned an array of shape"):
+        simulate(lambda x, u: 0.5, state_feedback(K), PeriodicTrigger(1), X0, 3)
+
+
+def test_plant_column_vector_is_accepted():
+    a = simulate(lambda x, u: plant(x, u)[:, None], state_feedback(K), PeriodicTrigger(1), X0, 5)
+    b = simulate(plant, state_feedback(K), PeriodicTrigger(1), X0, 5)
+    np.testing.assert_array_equal(a.x, b.x)
+
+
+def test_disturbance_of_wrong_shape():
+    with pytest.raises(ValueError, match="disturbance returned"):
+        simulate(plant, state_feedback(K), PeriodicTrigger(1), X0, 3, disturbance=lambda rng, k, x: 0.1, seed=0)
+
+
+def test_non_callable_plant_controller_disturbance():
+    with pytest.raises(TypeError, match="plant must be callable"):
+        simulate(A, state_feedback(K), PeriodicTrigger(1), X0, 3)
+    with pytest.raises(TypeError, match="controller must be callable"):
+        simulate(plant, K, PeriodicTrigger(1), X0, 3)
+    with pytest.raises(TypeError, match="disturbance must be callable"):
+        simulate(plant, state_feedback(K), PeriodicTrigger(1), X0, 3, disturbance=0.1, seed=0)
+
+
+@pytest.mark.parametrize("bad", [None, 3, "periodic", lambda x: x])
+def test_rule_of_the_wrong_kind(bad):
+    with pytest.raises(TypeError, match="rule must follow the TriggerRule protocol"):
+        simulate(plant, state_feedback(K), bad, X0, 3)
+
+
+def test_rule_with_the_old_four_argument_check():
+    class Old:
+        def update(self, x_i, plan):
+            return None
+
+        def check(self, state, j, x, e):
+            return False, 0.0
+
+    with pytest.raises(TypeError, match="tau"):
+        simulate(plant, state_feedback(K), Old(), X0, 3)
+
+
+def test_controller_returning_a_non_plan():
+    with pytest.raises(TypeError, match="controller must return an etmpc.Plan"):
+        simulate(plant, lambda x, k: K @ x, PeriodicTrigger(1), X0, 3)
+
+
+def test_decentralized_agents_of_the_wrong_kind():
+    plant4, _, _ = _coupled_linear()
+    with pytest.raises(TypeError, match="Agent"):
+        simulate_decentralized(plant4, [(state_feedback(K), PeriodicTrigger(1), (0, 1, 2, 3))], np.ones(4), 3)
+
+
+def test_agent_is_validated_at_construction():
+    with pytest.raises(TypeError, match="controller must be callable"):
+        Agent(K, PeriodicTrigger(1), (0, 1))
+    with pytest.raises(TypeError, match="rule must follow"):
+        Agent(state_feedback(K), None, (0, 1))
+    with pytest.raises(ValueError, match="states\\[1\\]"):
+        Agent(state_feedback(K), PeriodicTrigger(1), (0, 1.5))
+    with pytest.raises(ValueError, match="at least one"):
+        Agent(state_feedback(K), PeriodicTrigger(1), ())
+    assert Agent(state_feedback(K), PeriodicTrigger(1), [np.int64(0), 1]).states == (0, 1)

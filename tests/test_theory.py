@@ -433,17 +433,24 @@ def _systems_for_bounds():
     }
 
 
-@pytest.mark.parametrize("system", ["ex", "a1"])
-def test_corrected_error_bound_holds_in_simulation(system):
+def _assert_corrected_bound_holds_in_simulation(system, seed, ratio, bound):
+    """``ratio(P, x_i, X, E)[k] <= bound(c, k)`` along held runs from 50 random ``x(k_i)``, ``k = 0..10``;
+    returns the Assumption 1 constants ``c``."""
     A, B, K, P = _systems_for_bounds()[system]
     c = theory.assumption1_lti(A, B, K, P)
-    n = A.shape[0]
-    rng = np.random.default_rng(10)
-    for x_i in rng.normal(size=(50, n)):
+    for x_i in np.random.default_rng(seed).normal(size=(50, A.shape[0])):
         X, E = held_run(A, B, K, x_i, 10)
-        ratio = np.linalg.norm(E, axis=1) / np.linalg.norm(x_i)
+        r = ratio(P, x_i, X, E)
         for k in range(11):
-            assert ratio[k] <= theory.error_bound(c.L, k) * (1 + 1e-10)
+            assert r[k] <= bound(c, k) * (1 + 1e-10)
+    return c
+
+
+@pytest.mark.parametrize("system", ["ex", "a1"])
+def test_corrected_error_bound_holds_in_simulation(system):
+    _assert_corrected_bound_holds_in_simulation(
+        system, 10, lambda P, x_i, X, E: np.linalg.norm(E, axis=1) / np.linalg.norm(x_i),
+        lambda c, k: theory.error_bound(c.L, k))
 
 
 @pytest.mark.parametrize("system", ["ex", "a1"])
@@ -489,15 +496,8 @@ def test_lyapunov_bound_scalar_by_hand():
 
 @pytest.mark.parametrize("system", ["ex", "a1"])
 def test_corrected_lyapunov_bound_holds_in_simulation(system):
-    A, B, K, P = _systems_for_bounds()[system]
-    c = theory.assumption1_lti(A, B, K, P)
-    n = A.shape[0]
-    rng = np.random.default_rng(12)
-    for x_i in rng.normal(size=(50, n)):
-        X, _ = held_run(A, B, K, x_i, 10)
-        ratio = np.sqrt(_V(P, X)) / np.sqrt(x_i @ P @ x_i)
-        for k in range(11):
-            assert ratio[k] <= theory.lyapunov_bound(c, k) * (1 + 1e-10)
+    c = _assert_corrected_bound_holds_in_simulation(
+        system, 12, lambda P, x_i, X, E: np.sqrt(_V(P, X)) / np.sqrt(x_i @ P @ x_i), theory.lyapunov_bound)
     # the printed bound fails at k = 0 (W(x_i)/W(x_i) = 1 > 0)
     assert theory.lyapunov_bound(c, 0, "printed") < 1.0
 

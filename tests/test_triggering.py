@@ -66,8 +66,8 @@ def test_periodic_instants(p):
 def test_periodic_check_direct():
     r = PeriodicTrigger(3)
     assert r.update(np.zeros(2), None) is None
-    assert [r.check(None, j, None, None)[0] for j in range(1, 6)] == [False, False, True, True, True]
-    assert np.isnan(r.check(None, 1, None, None)[1])
+    assert [r.check(None, j, None, None, float(j))[0] for j in range(1, 6)] == [False, False, True, True, True]
+    assert np.isnan(r.check(None, 1, None, None, 1.0)[1])
 
 
 def test_periodic_1_is_classic_feedback():
@@ -89,9 +89,9 @@ def test_relative_error_rejects_bad_mu(mu):
 def test_relative_error_check_direct():
     r = RelativeErrorTrigger(0.5)
     x = np.array([3.0, 4.0])  # ||x|| = 5, threshold 2.5
-    v, thr = r.check(None, 1, x, np.array([2.5, 0.0]))
+    v, thr = r.check(None, 1, x, np.array([2.5, 0.0]), 1.0)
     assert thr == pytest.approx(2.5) and not v  # equality is not a violation
-    v, _ = r.check(None, 1, x, np.array([2.5 + 1e-9, 0.0]))
+    v, _ = r.check(None, 1, x, np.array([2.5 + 1e-9, 0.0]), 1.0)
     assert v
 
 
@@ -107,7 +107,7 @@ def test_from_theta():
     rng = np.random.default_rng(0)
     for _ in range(200):
         x, e = rng.normal(size=2), rng.normal(size=2) * 0.3
-        assert r.check(None, 1, x, e)[0] == (e @ e > 0.09 * (x @ x))
+        assert r.check(None, 1, x, e, 1.0)[0] == (e @ e > 0.09 * (x @ x))
 
 
 CASES = {
@@ -155,7 +155,7 @@ def test_relative_error_disturbed_differs_from_nominal():
 
 @dataclass(frozen=True)
 class GarbageFeeder:
-    """Wraps a rule and hands its check() garbage instead of x and e."""
+    """Wraps a rule and hands its check() garbage instead of x, e and tau."""
 
     inner: object
     name: str = "self-triggered (garbage)"
@@ -163,9 +163,9 @@ class GarbageFeeder:
     def update(self, x_i, plan):
         return self.inner.update(x_i, plan)
 
-    def check(self, state, j, x, e):
+    def check(self, state, j, x, e, tau):
         garbage = np.full_like(x, np.nan)
-        return self.inner.check(state, j, garbage, -1e300 * np.ones_like(e))
+        return self.inner.check(state, j, garbage, -1e300 * np.ones_like(e), np.nan)
 
 
 def test_self_trigger_ignores_x_and_e():
@@ -177,8 +177,8 @@ def test_self_trigger_ignores_x_and_e():
     assert a.inter_event_times.max() > 1
     # direct calls: the result depends only on (state, j)
     for j in range(1, 6):
-        assert rule.check(3, j, None, None) == pytest.approx(rule.check(3, j, np.ones(2), "junk"), nan_ok=True)
-        assert rule.check(3, j, None, None)[0] == (j >= 3)
+        assert rule.check(3, j, None, None, float(j)) == pytest.approx(rule.check(3, j, np.ones(2), "junk", float(j)), nan_ok=True)
+        assert rule.check(3, j, None, None, float(j))[0] == (j >= 3)
 
 
 def test_self_trigger_schedule_semantics():
@@ -281,9 +281,105 @@ def test_lyapunov_line_trigger():
     r = LyapunovLineTrigger(W, 0.25)
     s = r.update(np.array([2.0]), None)
     assert s == 2.0
-    v, line = r.check(s, 2, np.array([0.99]), None)
+    v, line = r.check(s, 2, np.array([0.99]), None, 2.0)
     assert line == pytest.approx(1.0) and not v
-    v, _ = r.check(s, 2, np.array([1.0]), None)
+    v, _ = r.check(s, 2, np.array([1.0]), None, 2.0)
     assert not v  # W on the line: not yet violated (strict, like the other rules)
-    v, _ = r.check(s, 2, np.array([1.01]), None)
+    v, _ = r.check(s, 2, np.array([1.01]), None, 2.0)
     assert v  # W above the line
+
+
+# ------------------------------------------------------------ validation at construction
+
+
+@pytest.mark.parametrize("mu", ["0.5", None, [0.5]])
+def test_relative_error_rejects_mu_of_wrong_kind(mu):
+    with pytest.raises(TypeError, match="mu"):
+        RelativeErrorTrigger(mu)
+
+
+def test_relative_error_stores_mu_as_float():
+    r = RelativeErrorTrigger(np.float32(0.25))
+    assert type(r.mu) is float and r.mu == 0.25
+    with pytest.raises(TypeError, match="Theta"):
+        RelativeErrorTrigger.from_theta("0.09")
+
+
+def test_lyapunov_line_validation():
+    with pytest.raises(TypeError, match="W must be callable"):
+        LyapunovLineTrigger(2.0, 0.5)
+    with pytest.raises(TypeError, match="xi"):
+        LyapunovLineTrigger(abs, "0.5")
+    with pytest.raises(ValueError, match="xi"):
+        LyapunovLineTrigger(abs, -0.5)
+
+
+def test_self_trigger_rejects_non_callable_schedule():
+    with pytest.raises(TypeError, match="schedule must be callable"):
+        SelfTrigger(4)
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.5, 3.0, True])
+def test_self_trigger_rejects_bad_max_interval_value(bad):
+    with pytest.raises(ValueError, match="max_interval"):
+        SelfTrigger(lambda x: None, max_interval=bad)
+
+
+def test_self_trigger_rejects_max_interval_of_wrong_kind():
+    with pytest.raises(TypeError, match="max_interval"):
+        SelfTrigger(lambda x: None, max_interval="5")
+
+
+def test_self_trigger_max_interval_is_int():
+    r = SelfTrigger(lambda x: None, max_interval=np.int64(5))
+    assert type(r.max_interval) is int and r.update(np.zeros(1), None) == 5
+
+
+@pytest.mark.parametrize("bad", [2.7, 3.0, 0, -2])
+def test_self_trigger_schedule_value_must_be_a_positive_int(bad):
+    rule = SelfTrigger(lambda x: bad)
+    with pytest.raises(ValueError, match="schedule"):
+        rule.update(np.zeros(2), None)
+    with pytest.raises(ValueError, match="schedule"):  # no truncation of 2.7 to 2 inside the loop either
+        simulate(slow_plant, state_feedback(SLOW_K), rule, [1.0, -0.5], 5)
+
+
+def test_self_trigger_schedule_value_of_wrong_kind():
+    with pytest.raises(TypeError, match="schedule"):
+        SelfTrigger(lambda x: "3").update(np.zeros(2), None)
+
+
+def test_self_trigger_schedule_numpy_int_accepted():
+    assert SelfTrigger(lambda x: np.int64(3)).update(np.zeros(2), None) == 3
+
+
+@pytest.mark.parametrize("rule", [PeriodicTrigger(2), RelativeErrorTrigger(0.3), SelfTrigger(lambda x: 2),
+                                  LyapunovLineTrigger(abs, 0.1)])
+def test_rules_are_frozen(rule):
+    from dataclasses import FrozenInstanceError
+
+    with pytest.raises(FrozenInstanceError):
+        rule.name = "other"
+
+
+# ------------------------------------------------------------------ the protocol
+
+
+def test_as_rule_accepts_every_rule_and_names_the_argument():
+    from etmpc.triggering.base import as_rule, rule_name
+
+    for r in (PeriodicTrigger(2), RelativeErrorTrigger(0.3), SelfTrigger(lambda x: 2), LyapunovLineTrigger(abs, 0.1)):
+        assert as_rule(r) is r
+    with pytest.raises(TypeError, match="agents\\[0\\].rule must follow"):
+        as_rule(object(), "agents[0].rule")
+    assert rule_name(PeriodicTrigger(2)) == "time-triggered"
+    assert rule_name(GarbageFeeder(PeriodicTrigger(1))) == "self-triggered (garbage)"
+
+    class Nameless:
+        def update(self, x_i, plan):
+            return None
+
+        def check(self, state, j, x, e, tau):
+            return False, float("nan")
+
+    assert rule_name(Nameless()) == "Nameless"

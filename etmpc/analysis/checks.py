@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
+from .._validation import as_array, as_vector, check_callable, check_choice, positive_scalar
 from ..theory.ch03 import prediction_error_bound
 
 if TYPE_CHECKING:  # results come from the loop above; only their attributes are used
@@ -29,19 +30,32 @@ class BoundCheck:
     k : (p,) int ndarray
         Steps checked.
     value, bound : (p,) ndarray
-        The quantity and its bound.
+        The quantity and its bound (``p`` may be 0: nothing to check).
+    rtol : float
+        Relative tolerance of :attr:`holds` (> 0).
     """
 
     k: np.ndarray
     value: np.ndarray
     bound: np.ndarray
+    rtol: float = 1e-6
+
+    def __post_init__(self) -> None:
+        k = np.asarray(self.k)
+        if k.ndim != 1 or not (k.size == 0 or np.issubdtype(k.dtype, np.integer)):
+            raise ValueError(f"k must be a 1-D array of integer steps, got {k.dtype} of shape {k.shape}")
+        value, bound = (as_array(nm, v, 1, allow_empty=True, finite=False)
+                        for nm, v in (("value", self.value), ("bound", self.bound)))
+        if not (value.shape == bound.shape == k.shape):
+            raise ValueError(f"k, value and bound must have one length, got {k.shape}, {value.shape}, {bound.shape}")
+        for name, arr in (("k", k.astype(int)), ("value", value), ("bound", bound),
+                          ("rtol", positive_scalar("rtol", self.rtol))):
+            object.__setattr__(self, name, arr)
 
     @property
     def margin(self) -> np.ndarray:
         """``bound - value`` (>= 0 where the bound holds)."""
         return self.bound - self.value
-
-    rtol: float = 1e-6
 
     @property
     def holds(self) -> bool:
@@ -55,11 +69,14 @@ class BoundCheck:
 
     @property
     def worst_ratio(self) -> float:
-        """``max value / bound`` (<= 1 where the bound holds; ``nan`` if nothing checked)."""
-        if self.k.size == 0:
-            return float("nan")
+        """``max value / bound`` (<= 1 where the bound holds; ``nan`` if nothing checked).
+
+        A positive value over a bound <= 0 counts as ``inf``; steps where both are
+        <= 0 (``0 / 0``) are left out.
+        """
         with np.errstate(divide="ignore", invalid="ignore"):
-            return float(np.nanmax(np.where(self.bound > 0, self.value / self.bound, np.inf * (self.value > 0))))
+            ratio = np.where(self.bound > 0, self.value / self.bound, np.where(self.value > 0, np.inf, np.nan))
+        return float("nan") if np.all(np.isnan(ratio)) else float(np.nanmax(ratio))
 
 
 def _steps(result: ClosedLoopResult):
@@ -69,14 +86,24 @@ def _steps(result: ClosedLoopResult):
 
 
 def check_lemma1(result: ClosedLoopResult, L_f: float, gamma: float) -> BoundCheck:
-    """Lemma 1: ``||x^(k_i+j | k_i) - x_{k_i+j}|| <= (L_f^j - 1)/(L_f - 1) gamma`` at every step."""
+    """Lemma 1: ``||x^(k_i+j | k_i) - x_{k_i+j}|| <= (L_f^j - 1)/(L_f - 1) gamma`` at every step.
+
+    ``j = k - k_i`` steps after the last evaluation ``k_i``; the bound is
+    :func:`~etmpc.theory.prediction_error_bound` (``L_f > 0``, ``gamma >= 0``).
+    """
+    L_f, gamma = positive_scalar("L_f", L_f), positive_scalar("gamma", gamma, allow_zero=True)
     ks, js = _steps(result)
     bound = np.array([prediction_error_bound(L_f, int(j), gamma) for j in js])
     return BoundCheck(k=ks, value=result.error_norms[ks], bound=bound)
 
 
 def check_feasibility_bound(result: ClosedLoopResult, bounds: Sequence[float]) -> BoundCheck:
-    """(3.11): ``e(k_i+j | k_i) <= bounds[j-1]`` (``m = j - 1``) at every step with ``j <= N``."""
+    """(3.11): ``e(k_i+j | k_i) <= bounds[j-1]`` (``m = j - 1``) at every step with ``j <= N``.
+
+    ``bounds`` are the ``N`` values of :func:`~etmpc.theory.feasibility_error_bound`
+    for ``m = 0..N-1``.
+    """
+    bounds = as_vector("bounds", bounds)
     ks, js = _steps(result)
     keep = js <= len(bounds)
     ks, js = ks[keep], js[keep]
@@ -93,8 +120,13 @@ def check_lemma3(result: ClosedLoopResult, optimal_cost: Callable[[np.ndarray], 
     :class:`etmpc.triggering.CostDecreaseTrigger`. ``J*_N(k_i)`` is the cost of the plan computed at ``k_i``;
     ``optimal_cost(x)`` must return ``J*_N(x)`` (a verification solve, e.g. a
     separate :class:`~etmpc.control.NonlinearMPC` instance, so that the run's warm
-    start is not disturbed).
+    start is not disturbed). ``L_Z`` lists ``L_{Z_m}``, ``m = 0..N-1``
+    (:func:`~etmpc.theory.L_Z_sequence`); ``stage_lower(r)`` is ``Lbar(r)``.
     """
+    check_callable("optimal_cost", optimal_cost)
+    check_callable("stage_lower", stage_lower)
+    L_Z = as_vector("L_Z", L_Z)
+    check_choice("states", states, ("predicted", "measured"))
     ks, js = _steps(result)
     keep = js <= len(L_Z)
     ks, js = ks[keep], js[keep]

@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._validation import positive_int, positive_scalar
+
 if TYPE_CHECKING:  # any controller with solve(x) -> Solution (gradient, cost) will do
     from ..control.linear import LinearMPC
 
@@ -67,8 +69,8 @@ def estimate_mpc_iss_constants(mpc: LinearMPC, *, radius: float, n_samples: int 
         For ``C_B``, each sample ``x`` is paired with ``x + d``, ``d`` uniform in
         ``[-pair_scale radius, pair_scale radius]^n``.
     """
-    if radius <= 0 or n_samples < 1:
-        raise ValueError(f"need radius > 0 and n_samples >= 1, got {radius}, {n_samples}")
+    radius, pair_scale = positive_scalar("radius", radius), positive_scalar("pair_scale", pair_scale)
+    n_samples = positive_int("n_samples", n_samples)
     rng = np.random.default_rng(seed)
     n = mpc.n
     X = rng.uniform(-radius, radius, size=(n_samples, n))

@@ -20,6 +20,8 @@ from typing import Callable
 
 import numpy as np
 
+from .._validation import as_matrix, as_vector, check_callable, int_in_range
+
 __all__ = ["FeasibleSequence", "feasible_sequence"]
 
 
@@ -60,17 +62,16 @@ def feasible_sequence(f: Callable, h: Callable, stage: Callable, terminal: Calla
     m : int
         ``0 <= m <= N-1`` (``m + 1`` steps after the OCP).
     """
-    U = np.asarray(optimal_inputs, dtype=float)
-    if U.ndim != 2:
-        raise ValueError(f"optimal_inputs must be 2-D (N steps x m inputs), got shape {U.shape}")
+    for name, fn in (("f", f), ("h", h), ("stage", stage), ("terminal", terminal)):
+        check_callable(name, fn)
+    U = as_matrix("optimal_inputs", optimal_inputs)  # N steps x m inputs
     N = U.shape[0]
-    if not (0 <= m <= N - 1):
-        raise ValueError(f"m must lie in 0..N-1 = 0..{N - 1}, got {m}")
-    xs = [np.asarray(x, dtype=float).reshape(-1)]
+    m = int_in_range("m", m, 0, N - 1, what="0..N-1")
+    xs = [as_vector("x", x)]
     us = []
     for j in range(N):
-        u = U[m + 1 + j] if m + 1 + j <= N - 1 else np.asarray(h(xs[-1]), dtype=float).reshape(-1)
+        u = U[m + 1 + j] if m + 1 + j <= N - 1 else as_vector("h(x)", h(xs[-1]), U.shape[1])
         us.append(u)
-        xs.append(np.asarray(f(xs[-1], u), dtype=float).reshape(-1))
+        xs.append(as_vector("f(x, u)", f(xs[-1], u), xs[0].size))
     cost = sum(float(stage(xi, ui)) for xi, ui in zip(xs[:-1], us)) + float(terminal(xs[-1]))
     return FeasibleSequence(inputs=np.array(us), states=np.array(xs), cost=float(cost))

@@ -17,6 +17,8 @@ from typing import Callable
 
 import numpy as np
 
+from .._validation import as_array, check_box, check_callable, nonnegative_int, positive_int, positive_scalar, scalar_in
+
 __all__ = ["LipschitzEstimate", "jacobian_lipschitz", "pairwise_lipschitz", "sample_box"]
 
 
@@ -45,10 +47,18 @@ class LipschitzEstimate:
 
 
 def sample_box(lo, hi, n: int, seed: int = 0) -> np.ndarray:
-    """Deterministic sample of the box ``[lo, hi]``: centre, corners (if <= 2^10), then uniform points."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    if lo.shape != hi.shape or np.any(lo > hi):
-        raise ValueError("need lo <= hi of the same shape")
+    """Deterministic sample of the box ``[lo, hi]``: centre, corners (if <= 2^10), then uniform points.
+
+    ``lo, hi`` are finite vectors of one size with ``lo <= hi``; at least ``n``
+    points are returned (more when the centre and corners exceed ``n``).
+
+    Examples
+    --------
+    >>> sample_box([0.0, 0.0], [1.0, 2.0], 3).tolist()     # centre and the 4 corners
+    [[0.5, 1.0], [0.0, 0.0], [0.0, 2.0], [1.0, 0.0], [1.0, 2.0]]
+    """
+    lo, hi = check_box(lo, hi)
+    n = nonnegative_int("n", n)
     pts = [(lo + hi) / 2]
     if lo.size <= 10:
         pts += [np.array(c) for c in itertools.product(*zip(lo, hi))]
@@ -70,10 +80,10 @@ def jacobian_lipschitz(jac: Callable[[np.ndarray], np.ndarray], lo, hi, *, n_sam
     inflate : float
         Safety factor >= 1 applied to the sampled maximum.
     """
-    if inflate < 1:
-        raise ValueError(f"inflate must be >= 1, got {inflate}")
-    Z = sample_box(lo, hi, n_samples, seed)
-    norms = np.array([np.linalg.norm(np.asarray(jac(z), float), 2) for z in Z])
+    check_callable("jac", jac)
+    inflate = scalar_in("inflate", inflate, 1.0, why=" (a safety factor)")
+    Z = sample_box(lo, hi, positive_int("n_samples", n_samples), seed)
+    norms = np.array([np.linalg.norm(as_array("jac(z)", jac(z)), 2) for z in Z])
     i = int(np.argmax(norms))
     return LipschitzEstimate(value=float(inflate * norms[i]), raw=float(norms[i]), inflate=float(inflate),
                              n_samples=len(Z), argmax=Z[i])
@@ -85,9 +95,18 @@ def pairwise_lipschitz(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, n_pai
 
     ``vary`` selects the coordinates that differ within a pair (e.g. ``slice(0, n)``
     for the Lipschitz constant in ``x`` of ``f(x, u)`` with ``z = [x; u]``); the
-    others are shared.
+    others are shared. ``n_pairs >= 1``, ``scale > 0`` (the pairs' spread as a
+    fraction of the box's sides).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> round(pairwise_lipschitz(lambda z: 3 * z, [-1.0], [1.0], n_pairs=50), 12)   # a linear map: exact
+    3.0
     """
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    check_callable("fun", fun)
+    lo, hi = check_box(lo, hi)
+    n_pairs, scale = positive_int("n_pairs", n_pairs), positive_scalar("scale", scale)
     rng = np.random.default_rng(seed)
     A = rng.uniform(lo, hi, size=(n_pairs, lo.size))
     step = rng.normal(size=A.shape) * scale * (hi - lo)
@@ -100,5 +119,5 @@ def pairwise_lipschitz(fun: Callable[[np.ndarray], np.ndarray], lo, hi, *, n_pai
     for a, b in zip(A, B):
         d = np.linalg.norm(a - b)
         if d > 0:
-            best = max(best, float(np.linalg.norm(np.asarray(fun(a), float) - np.asarray(fun(b), float)) / d))
+            best = max(best, float(np.linalg.norm(as_array("fun(z)", fun(a)) - as_array("fun(z)", fun(b))) / d))
     return best

@@ -8,6 +8,8 @@ from typing import Callable
 
 import numpy as np
 
+from .._validation import check_callable, check_sigma, lti_matrices, positive_int, positive_scalar, square_matrix
+
 __all__ = [
     "ISSGainCheck",
     "boundary_decrease_ratio",
@@ -34,12 +36,20 @@ class ISSGainCheck:
     n_samples: int
 
 
+def _loop_matrices(A, B, K, *weights) -> tuple[np.ndarray, ...]:
+    """``A, B, K`` of the loop ``x+ = (A+BK)x + BKe`` and the ``n x n`` weights ``P`` (and ``Q``)."""
+    A, B, K = lti_matrices(A, B, K)
+    return (A, B, K, *(square_matrix(nm, M, A.shape[0]) for nm, M in zip(("P", "Q"), weights)))
+
+
 def check_lti_iss_gains(A, B, K, P, Q, gains, *, n_samples: int = 2000, seed: int = 0) -> ISSGainCheck:
     """Check the identity (2.15) and the ISS inequality with ``gains`` on random ``(x, e)``.
 
-    ``x+ = (A+BK)x + BKe``, ``V = x'Px``, ``Q`` the Lyapunov matrix of (2.14).
+    ``x+ = (A+BK)x + BKe``, ``V = x'Px``, ``Q`` the Lyapunov matrix of (2.14);
+    ``gains`` has ``alpha`` and ``gamma`` (an :class:`~etmpc.theory.ISSGains`).
     """
-    A, B, K, P, Q = (np.asarray(M, float) for M in (A, B, K, P, Q))
+    A, B, K, P, Q = _loop_matrices(A, B, K, P, Q)
+    n_samples = positive_int("n_samples", n_samples)
     rng = np.random.default_rng(seed)
     n = A.shape[0]
     xs = rng.normal(size=(n_samples, n))
@@ -61,7 +71,9 @@ def boundary_decrease_ratio(A, B, K, P, gains, mu: float, sigma: float, *, n_sta
 
     A value >= 1 means (2.9) holds on the boundary for every sampled direction of ``e``.
     """
-    A, B, K, P = (np.asarray(M, float) for M in (A, B, K, P))
+    A, B, K, P = _loop_matrices(A, B, K, P)
+    mu, sigma = positive_scalar("mu", mu), check_sigma(sigma)
+    n_states, n_directions = positive_int("n_states", n_states), positive_int("n_directions", n_directions)
     if A.shape[0] != 2:
         raise ValueError("boundary_decrease_ratio samples directions of e on a circle: it needs n = 2")
     th = np.linspace(0, 2 * np.pi, n_directions)
@@ -79,7 +91,9 @@ def worst_error_bound_ratio(A, B, K, bound: Callable[[int], float], *, k_max: in
                             seed: int = 3) -> float:
     """``max ||e(k)|| / (bound(k) ||x(k_i)||)`` over random ``x(k_i)`` and ``k = 1..k_max``,
     by direct simulation of the held input ``u = K x(k_i)``; <= 1 means ``bound`` is a bound ((2.29))."""
-    A, B, K = (np.asarray(M, float) for M in (A, B, K))
+    A, B, K = lti_matrices(A, B, K)
+    check_callable("bound", bound)
+    k_max, n_states = positive_int("k_max", k_max), positive_int("n_states", n_states)
     worst = 0.0
     for x_i in np.random.default_rng(seed).normal(size=(n_states, A.shape[0])):
         x = x_i.copy()

@@ -23,6 +23,8 @@ from typing import Callable
 
 import numpy as np
 
+from .._validation import (as_vector, check_callable, check_instance, check_psd, lq_matrices, positive_int,
+                           positive_scalar, scalar_in, square_matrix)
 from ..linalg import dlqr, dlyap
 
 __all__ = ["TerminalCheck", "TerminalIngredients", "check_terminal", "sample_ellipsoid", "terminal_ingredients"]
@@ -65,16 +67,25 @@ class TerminalIngredients:
 
     def h(self, x: np.ndarray) -> np.ndarray:
         """The local controller ``h(x) = K x``."""
-        return self.K @ np.asarray(x, dtype=float)
+        return self.K @ as_vector("x", x, self.K.shape[1])
 
     def V(self, x: np.ndarray) -> float:
         """The terminal cost ``V(x) = x'Px``."""
-        x = np.asarray(x, dtype=float)
+        x = as_vector("x", x, self.P.shape[0])
         return float(x @ self.P @ x)
 
 
 def sample_ellipsoid(P: np.ndarray, level: float, n: int, seed: int = 0, boundary_fraction: float = 0.5) -> np.ndarray:
-    """``n`` points of ``{x'Px <= level}``: a fraction on the boundary, the rest uniform inside."""
+    """``n`` points of ``{x'Px <= level}``: a fraction on the boundary, the rest uniform inside.
+
+    ``P`` must be positive definite, ``level >= 0``, ``n >= 1`` and
+    ``boundary_fraction`` in ``[0, 1]``.
+    """
+    P = square_matrix("P", P)
+    check_psd("P", P, definite=True)
+    level = positive_scalar("level", level, allow_zero=True)
+    n = positive_int("n", n)
+    boundary_fraction = scalar_in("boundary_fraction", boundary_fraction, 0.0, 1.0)
     rng = np.random.default_rng(seed)
     d = P.shape[0]
     z = rng.normal(size=(n, d))
@@ -124,8 +135,12 @@ def terminal_ingredients(
         If no positive level passes the checks (the linearisation is too poor or
         ``U`` too small).
     """
-    if kappa <= 1:
-        raise ValueError(f"kappa must be > 1 (it leaves a margin for the nonlinearity), got {kappa}")
+    for name, fn in (("f", f), ("stage", stage), ("u_ok", u_ok), ("x_ok", x_ok)):
+        check_callable(name, fn)
+    kappa = scalar_in("kappa", kappa, 1.0, open_low=True, why=" (it leaves a margin for the nonlinearity)")
+    alpha_max = positive_scalar("alpha_max", alpha_max)
+    n_samples = positive_int("n_samples", n_samples)
+    A, B, Q, R = lq_matrices(A, B, Q, R)
     lqr = dlqr(A, B, Q, R)
     K = lqr.K
     Acl = A + B @ K
@@ -138,7 +153,7 @@ def terminal_ingredients(
             u = K @ x
             if not (u_ok(u) and x_ok(x)):
                 return False, np.inf
-            xn = np.asarray(f(x, u), dtype=float).reshape(-1)
+            xn = as_vector("f(x, h(x))", f(x, u), x.size)
             worst = max(worst, float(xn @ P @ xn - x @ P @ x + stage(x, u)))
             if worst > 0:
                 return False, worst
@@ -157,7 +172,7 @@ def terminal_ingredients(
         alpha = lo
     _, margin = passes(alpha)
     pts = np.sqrt(alpha) * unit
-    succ = [np.asarray(f(x, K @ x), dtype=float).reshape(-1) for x in pts]
+    succ = [as_vector("f(x, h(x))", f(x, K @ x), x.size) for x in pts]
     alpha_v = max(float(s @ P @ s) for s in succ)
     nz = [np.linalg.norm(x) for x in pts]
     L_fh = max(float(np.linalg.norm(s)) / r for s, r in zip(succ, nz) if r > 0)
@@ -195,11 +210,15 @@ def check_terminal(ti: TerminalIngredients, f, stage, *, n_samples: int = 2000, 
     ``alpha`` and ``alpha_v`` are sampled extremes, so a fresh sample can find
     points that violate them slightly; this says how often and by how much.
     """
+    check_instance("ti", ti, TerminalIngredients)
+    check_callable("f", f)
+    check_callable("stage", stage)
+    n_samples = positive_int("n_samples", n_samples)
     pts = sample_ellipsoid(ti.P, ti.alpha, n_samples, seed)
     dec, inv, worst = 0, 0, 0.0
     for x in pts:
         u = ti.h(x)
-        xn = np.asarray(f(x, u), dtype=float).reshape(-1)
+        xn = as_vector("f(x, h(x))", f(x, u), x.size)
         Vn = float(xn @ ti.P @ xn)
         dec += Vn - ti.V(x) + float(stage(x, u)) <= 0
         inv += Vn <= ti.alpha_v

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .._validation import check_choice, positive_int
+
 __all__ = ["NMPCSettings", "available_solvers"]
 
 
@@ -47,29 +49,55 @@ class NMPCSettings:
         Iteration limit of the solver (``ipopt.max_iter``, ``max_iter`` or
         ``fatrop.max_iter``); ``None`` keeps the solver's default. It overrides
         an iteration limit in ``solver_options``.
+    accept_inaccurate : bool
+        Whether ipopt's ``Solved_To_Acceptable_Level`` (its counterpart of cvxpy's
+        ``optimal_inaccurate``: the ``acceptable_tol`` criteria met, not ``tol``)
+        counts as success. Default True, unlike
+        :class:`~etmpc.control.LinearMPCSettings`: ipopt's acceptable level is a
+        documented termination test with its own tolerances, and the runs of
+        Chapter 3 were made with it accepted. The other solvers report success or
+        not.
+
+    Examples
+    --------
+    >>> NMPCSettings(solver="sqpmethod", max_iter=50).max_iter
+    50
     """
 
     solver: str = "ipopt"
     solver_options: dict = field(default_factory=dict)
     warm_start: bool = True
     max_iter: int | None = None
+    accept_inaccurate: bool = True
 
     def __post_init__(self) -> None:
-        if self.solver not in _SOLVERS:
-            raise ValueError(f"solver must be one of {_SOLVERS}, got {self.solver!r}")
+        if not isinstance(self.solver, str):
+            raise TypeError(f"solver must be a str, one of {_SOLVERS}, got {type(self.solver).__name__}")
+        check_choice("solver", self.solver, _SOLVERS)
         if not ca.has_nlpsol(self.solver):
             raise ValueError(
                 f"solver {self.solver!r} is not available in this CasADi build "
                 f"(available: {available_solvers()})"
             )
         if not isinstance(self.solver_options, dict):
-            raise ValueError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
-        if not isinstance(self.warm_start, (bool, np.bool_)):
-            raise ValueError(f"warm_start must be a bool, got {self.warm_start!r}")
-        if self.max_iter is not None and (
-            isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)) or self.max_iter < 1
-        ):
-            raise ValueError(f"max_iter must be a positive integer or None, got {self.max_iter!r}")
+            raise TypeError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
+        for name in ("warm_start", "accept_inaccurate"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
+        if self.max_iter is not None:
+            positive_int("max_iter", self.max_iter)
+
+
+def _solver_status(settings: NMPCSettings, stats: dict) -> tuple[str, bool, int]:
+    """``(status, success, iterations)`` from ``solver.stats()``; ipopt's acceptable level
+    counts as success only with ``settings.accept_inaccurate``."""
+    raw = stats.get("return_status", "unknown")
+    status = raw if isinstance(raw, str) else f"{stats.get('unified_return_status', 'unknown')} (code {raw})"
+    if settings.solver == "ipopt":
+        success = status in (_IPOPT_OK if settings.accept_inaccurate else _IPOPT_OK[:1])
+    else:
+        success = bool(stats.get("success", False))
+    return status, success, int(stats.get("iter_count", -1))
 
 
 def _nest(options: dict) -> dict:
@@ -127,7 +155,8 @@ def _solver_options(settings: NMPCSettings, equality: list[bool]) -> dict:
         if settings.max_iter is not None:
             opts["max_iter"] = int(settings.max_iter)
     else:  # fatrop
-        opts = _merge(common, {"structure_detection": "auto", "equality": equality, "fatrop": {"print_level": 0}})
+        opts = _merge(common, {"structure_detection": "auto", "equality": equality,
+                               "fatrop": {"print_level": 0}})
         opts = _merge(opts, user)
         if settings.max_iter is not None:
             opts = _merge(opts, {"fatrop": {"max_iter": int(settings.max_iter)}})

@@ -1,20 +1,26 @@
 """The one controller interface: the :class:`Plan` a controller hands to the loop,
 the :class:`Solution` of one optimal control problem, and the :class:`Controller`
-protocol with an adapter from any MPC object to it.
+protocol with one adapter, :func:`as_controller`, from any MPC object to it.
 
 Every MPC class of :mod:`etmpc.control` (``LinearMPC``, ``NonlinearMPC``,
-``PWAMPC``) returns a :class:`Solution` from ``solve`` and raises
-:class:`etmpc.errors.SolveError` when the OCP is not solved.
+``PWAMPC``) returns a :class:`Solution` from ``solve(x, *, k=None)`` and raises
+:class:`etmpc.errors.SolveError` (naming ``x``, ``k`` and the solver status) when
+the OCP is not solved. The helpers shared by the three classes live here too:
+the state and step checks, the one rollout of a model along an input sequence
+(:func:`rollout`) and the parsing of a polyhedral terminal set ``(H, h)``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
-__all__ = ["Controller", "Plan"]
+from .._validation import as_matrix, as_vector, check_callable, check_choice, nonnegative_int
+from ..errors import SolveError
+
+__all__ = ["Controller", "Plan", "Solution", "as_controller", "rollout"]
 
 
 @dataclass(frozen=True)
@@ -33,12 +39,16 @@ class Plan:
         out of the plan forces a new evaluation.
     cost : float or None
         Optimal cost of the evaluation, if the controller has one.
+    status : str or None
+        The solver's status of the evaluation (:attr:`Solution.status`), if the
+        controller solved an OCP.
     """
 
     inputs: np.ndarray
     reference: np.ndarray
     hold: bool = False
     cost: float | None = None
+    status: str | None = None
 
     def __post_init__(self) -> None:
         u = np.asarray(self.inputs, dtype=float)
@@ -57,6 +67,8 @@ class Plan:
                 f"a non-hold plan needs a reference state for every input: {u.shape[0]} inputs, "
                 f"{r.shape[0]} reference states"
             )
+        if self.status is not None and not isinstance(self.status, str):
+            raise TypeError(f"status must be a str or None, got {type(self.status).__name__}")
         object.__setattr__(self, "inputs", u)
         object.__setattr__(self, "reference", r)
 
@@ -74,7 +86,196 @@ class Plan:
         return self.reference[min(j, self.reference.shape[0] - 1)]
 
 
+@dataclass(frozen=True)
+class Solution:
+    """Solution of one optimal control problem: (2.34), (3.5a)-(3.5b) or Section 3.5's MILP.
+
+    Attributes
+    ----------
+    inputs : (N, m) ndarray
+        Optimal ``u*(k|k), ..., u*(k+N-1|k)``.
+    states : (N+1, n) ndarray
+        The solver's predicted ``x^(k|k) = x, ..., x^(k+N|k)``.
+    cost : float
+        The optimal cost ``V_N^*(x)`` / ``J_N^*(x)``.
+    status : str
+        The solver's status (cvxpy's ``"optimal"``, ipopt's ``"Solve_Succeeded"``, ...).
+    success : bool
+        Whether the solver reported success (always True: a failure raises
+        :class:`~etmpc.errors.SolveError`; kept for the record).
+    iterations : int or None
+        Solver iterations, where the solver reports them.
+    solve_time : float
+        Wall-clock seconds of the solver call (information only).
+    k : int or None
+        The step passed to ``solve``.
+    lam_g, lam_x : ndarray or None
+        Multipliers of the constraints ``g`` and of the variable bounds
+        (``NonlinearMPC``: CasADi's ``lam_g``/``lam_x``, in the layout of
+        :class:`~etmpc.control.transcription.MultipleShootingOCP`; ``LinearMPC``:
+        ``lam_g`` holds cvxpy's dual values, see :meth:`LinearMPC.solve`).
+    gradient : (n,) ndarray or None
+        ``dV_N^*/dx`` from the multiplier of the constraint ``x_0 = x``
+        (``LinearMPC`` and ``NonlinearMPC``).
+    modes : (N,) int ndarray or None
+        Mode of ``x^(k+i|k)``, ``i = 0..N-1`` (``PWAMPC``).
+    parameters : ndarray or None
+        The parameter vector the OCP was solved with (``NonlinearMPC``: ``x``,
+        the margins and the terminal level), for :func:`solution_sensitivity`.
+    """
+
+    inputs: np.ndarray
+    states: np.ndarray
+    cost: float
+    status: str
+    success: bool = True
+    iterations: int | None = None
+    solve_time: float = 0.0
+    k: int | None = None
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    gradient: np.ndarray | None = None
+    modes: np.ndarray | None = None
+    parameters: np.ndarray | None = None
+
+
 class Controller(Protocol):
     """A controller: ``controller(x, k) -> Plan``."""
 
     def __call__(self, x: np.ndarray, k: int) -> Plan: ...
+
+
+# ------------------------------------------------------------------ shared helpers
+
+
+def check_state(x, n: int) -> np.ndarray:
+    """``x`` as a finite ``(n,)`` float array (TypeError/ValueError naming ``x`` otherwise)."""
+    return as_vector("x", x, n)
+
+
+def check_step(k) -> int | None:
+    """``k`` as a non-negative ``int``, or ``None``."""
+    return None if k is None else nonnegative_int("k", k)
+
+
+def solve_error(label: str, x: np.ndarray, k: int | None, status: str, detail: str = "", *,
+                iterations: int | None = None) -> SolveError:
+    """The one :class:`SolveError` of the MPC classes: it names ``x``, ``k`` and the status.
+
+    ``detail`` ends the message (after ``status '...'``), so ``str(err).split(': ')[-1]``
+    is ``"status '<status>'<detail>"``.
+    """
+    return SolveError(
+        f"{label} OCP not solved at x = {np.round(x, 6).tolist()}, k = {k}: status '{status}'{detail}",
+        x=x, k=k, status=status, iterations=iterations,
+    )
+
+
+def polyhedron(name: str, value, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a polyhedron ``{x : H x <= h}`` given as ``(H, h)`` in ``R^n``.
+
+    Raises
+    ------
+    TypeError
+        If ``value`` is not a pair.
+    ValueError
+        Naming ``name``, for a wrong shape or non-finite entries.
+
+    Examples
+    --------
+    >>> H, h = polyhedron("terminal_set", (np.eye(2), [1.0, 1.0]), 2)
+    >>> h.tolist()
+    [1.0, 1.0]
+    """
+    if not (isinstance(value, (tuple, list)) and len(value) == 2):
+        raise TypeError(f"{name} must be a pair (H, h) for H x <= h, got {type(value).__name__}")
+    H = as_matrix(f"{name} H", value[0], (None, n))
+    h = as_vector(f"{name} h", value[1])
+    if h.size != H.shape[0]:
+        raise ValueError(f"{name}: H has {H.shape[0]} rows but h has {h.size} entries")
+    return H, h
+
+
+def rollout(step: Callable, x0, inputs, *, hold_nonfinite: bool = False) -> np.ndarray:
+    """States ``x_0 = x0, x_{j+1} = step(x_j, u_j)`` under ``inputs`` (the nominal ``x^(k+j|k)``).
+
+    Parameters
+    ----------
+    step : callable
+        ``step(x, u) -> x+`` on float arrays.
+    x0 : (n,) array_like
+    inputs : (L, m) array_like
+    hold_nonfinite : bool
+        If True a non-finite successor is replaced by its predecessor (used to
+        continue a warm-start guess past a model blow-up).
+
+    Returns
+    -------
+    (L+1, n) ndarray
+
+    Examples
+    --------
+    >>> rollout(lambda x, u: 0.5 * x + u, [2.0], [[0.0], [1.0]]).ravel().tolist()
+    [2.0, 1.0, 1.5]
+    """
+    x0 = np.asarray(x0, dtype=float).reshape(-1)
+    inputs = np.asarray(inputs, dtype=float)
+    states = np.empty((inputs.shape[0] + 1, x0.size))
+    states[0] = x0
+    for j in range(inputs.shape[0]):
+        nxt = np.asarray(step(states[j], inputs[j]), dtype=float).reshape(-1)
+        states[j + 1] = states[j] if hold_nonfinite and not np.all(np.isfinite(nxt)) else nxt
+    return states
+
+
+def as_controller(mpc: Any, *, reference: str = "rollout", hold_first: bool = False,
+                  **solve_kwargs) -> Controller:
+    """The loop's :class:`Controller` (``controller(x, k) -> Plan``) from any MPC object.
+
+    At each evaluation ``mpc.solve(x, k=k, **solve_kwargs)`` is called and its
+    :class:`Solution` becomes a :class:`Plan` that carries the cost and the status.
+
+    Parameters
+    ----------
+    mpc : object
+        Anything with ``solve(x, *, k=None, ...) -> Solution`` (and, for
+        ``reference="rollout"``, ``step(x, u)``): ``LinearMPC``,
+        ``NonlinearMPC``, ``PWAMPC``.
+    reference : {"rollout", "solver"}
+        The states the error (3.4) is measured against. ``"rollout"``: the
+        model ``mpc.step`` integrated from ``x`` with the optimal inputs (the
+        nominal ``x^(k+j|k)`` of Chapter 1; a nominal plant then has exactly zero
+        error). ``"solver"``: the solver's predicted states, which satisfy the
+        dynamics only to the solver's tolerance.
+    hold_first : bool
+        If True, only ``kappa_N(x(k_i)) = u*(k_i|k_i)`` is held and the error is
+        ``e = x(k_i) - x(k)``, as in (2.6) and (2.35) of Section 2.5; ``reference``
+        is then not used. If False, the whole optimal sequence runs open loop
+        (Algorithm 2).
+    **solve_kwargs
+        Passed to every ``mpc.solve`` (e.g. ``margins``, ``terminal_level``).
+
+    Examples
+    --------
+    >>> from etmpc.control import LinearMPC
+    >>> mpc = LinearMPC([[1.0]], [[1.0]], [[1.0]], [[1.0]], N=2, P=[[1.0]])
+    >>> plan = as_controller(mpc, hold_first=True)(np.array([1.0]), 0)
+    >>> plan.hold, plan.status
+    (True, 'optimal')
+    """
+    check_choice("reference", reference, ("rollout", "solver"))
+    if not isinstance(hold_first, (bool, np.bool_)):
+        raise TypeError(f"hold_first must be a bool, got {hold_first!r}")
+    check_callable("mpc.solve", getattr(mpc, "solve", None))
+    if reference == "rollout" and not hold_first:
+        check_callable("mpc.step (needed for reference='rollout')", getattr(mpc, "step", None))
+
+    def controller(x: np.ndarray, k: int) -> Plan:
+        sol = mpc.solve(x, k=k, **solve_kwargs)
+        if hold_first:
+            return Plan(inputs=sol.inputs[:1], reference=x[None, :], hold=True, cost=sol.cost,
+                        status=sol.status)
+        ref = sol.states if reference == "solver" else rollout(mpc.step, x, sol.inputs)
+        return Plan(inputs=sol.inputs, reference=ref, hold=False, cost=sol.cost, status=sol.status)
+
+    return controller

@@ -84,7 +84,8 @@ class QuadraticTerminalCost:
         return float(2 * np.linalg.eigvalsh(self.P).max() * radius)
 
     def lipschitz_on_level_set(self, level: float) -> float:
-        """Lipschitz constant of ``V`` on ``{V <= level}``: ``max ||2Px|| = 2 sqrt(level lambda_max(P))`` (exact)."""
+        """Lipschitz constant of ``V`` on ``{V <= level}``: ``max ||2Px|| = 2 sqrt(level lambda_max(P))``
+        (exact)."""
         if level < 0:
             raise ValueError(f"level must be >= 0, got {level}")
         return float(2 * np.sqrt(level * np.linalg.eigvalsh(self.P).max()))

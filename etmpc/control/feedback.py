@@ -7,6 +7,7 @@ from typing import Callable
 
 import numpy as np
 
+from .._validation import as_matrix
 from .base import Plan
 
 __all__ = ["state_feedback"]
@@ -17,7 +18,7 @@ def state_feedback(K) -> Callable[[np.ndarray, int], Plan]:
 
     ``K`` is for ``u = Kx`` (thesis convention).
     """
-    K = np.atleast_2d(np.asarray(K, dtype=float))
+    K = as_matrix("K", np.atleast_2d(K) if np.ndim(K) < 2 else K)
 
     def controller(x: np.ndarray, k: int) -> Plan:
         return Plan(inputs=(K @ x)[None, :], reference=x[None, :], hold=True)

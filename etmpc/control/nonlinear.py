@@ -12,10 +12,10 @@ form (decision variables ``X = [x_0 .. x_N]`` and ``U = [u_0 .. u_{N-1}]``):
 
 * ``U`` is a box ``lo <= u <= hi`` intersected with ``{u : c(u) <= 0}``
   (e.g. ``c(u) = ||u||^2 - 4`` for the bound ``||u|| <= 2`` of Example 2, Section 3.6.2);
-* ``X_j = {x : g(x) >= margin_j}`` elementwise; with ``tightening=True`` the
-  margins are a CasADi parameter of shape ``(n_g, N)`` (column ``j - 1`` for step
-  ``j``), so the Pontryagin tightening ``X_j = X ~ B_j`` of (3.5b) can change from
-  one solve to the next without rebuilding the problem. For a half-space
+* ``X_j = {x : g(x) >= margin_j}`` elementwise; with ``tightening`` the margins
+  are a CasADi parameter of shape ``(n_g, N)`` (column ``j - 1`` for step ``j``),
+  so the Pontryagin tightening ``X_j = X ~ B_j`` of (3.5b) can change from one
+  solve to the next without rebuilding the problem. For a half-space
   ``X = {a'x <= b}`` and the ball ``B_j`` of radius ``r_j`` the tightened set is
   ``g(x) = b - a'x >= ||a|| r_j``. (3.5b) lists ``X_j`` for ``j = 1..N-1`` and
   ``X_f`` at ``N``; ``g`` is also imposed at ``j = N`` (with the margins of column
@@ -23,82 +23,29 @@ form (decision variables ``X = [x_0 .. x_N]`` and ``U = [u_0 .. u_{N-1}]``):
   ``X_N`` (the thesis assumes only ``X_f subset X``); pass a zero last column of
   the margins to impose ``X`` itself at ``N``;
 * ``X_f = {x : s(x) <= level}``, the level (``alpha_v`` of Assumption 5) being a
-  parameter too.
+  parameter too, or a polyhedron ``{x : H x <= h}``.
 
-The terminal cost sits on ``x_N`` (``X[:, N]``), as in :mod:`etmpc.control.linear`.
-The variables are stored stage by stage (``x_0, u_0, x_1, u_1, .., x_N``) and the
-constraints likewise (for each stage the shooting gap ``x_{j+1} - f(x_j, u_j)``
-first, then the stage's path constraints), which is the layout the
-structure-exploiting solver ``fatrop`` detects automatically.
+The NLP itself (symbols, bounds, index maps, the order of the variables and
+constraints) is :class:`~etmpc.control.transcription.MultipleShootingOCP`; this
+module adds the solver, the warm start and the adapter to the loop.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Callable
 
 import casadi as ca
 import numpy as np
 
-from .._validation import box_bounds, positive_int
+from .._validation import box_bounds, check_callable, positive_int, real_scalar
 from ..errors import SolveError
-from ._casadi_options import _IPOPT_OK, NMPCSettings, _solver_options
-from .base import Plan
+from ._casadi_options import NMPCSettings, _solver_options, _solver_status
+from .base import (Controller, Solution, as_controller, check_state, check_step, polyhedron, rollout,
+                   solve_error)
+from .transcription import MultipleShootingOCP
 
-__all__ = ["NMPCSolution", "NonlinearMPC"]
-
-
-@dataclass(frozen=True)
-class NMPCSolution:
-    """Solution of one OCP (3.5a)-(3.5b).
-
-    Attributes
-    ----------
-    inputs : (N, m) ndarray
-        Optimal ``u*(k|k), ..., u*(k+N-1|k)``.
-    states : (N+1, n) ndarray
-        Predicted ``x~(k|k) = x, ..., x~(k+N|k)``.
-    cost : float
-        ``J_N^*(x)``.
-    status : str
-        Solver status (ipopt's ``return_status``, e.g. ``"Solve_Succeeded"``).
-    success : bool
-        Whether the solver reported success.
-    iterations : int
-        Solver iterations.
-    solve_time : float
-        Wall-clock seconds of the solver call (the solver's ``t_wall_total`` if it
-        reports one, else measured around the call); for information only.
-    k : int or None
-        The step passed to :meth:`NonlinearMPC.solve`.
-    """
-
-    inputs: np.ndarray
-    states: np.ndarray
-    cost: float
-    status: str
-    success: bool
-    iterations: int
-    solve_time: float
-    k: int | None = None
-
-
-def _as_expr(name: str, value, sym, rows: int | None = None):
-    """``value`` (what a user callable returned) as a CasADi column of type ``sym``."""
-    if isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.dtype == object):
-        value = ca.vertcat(*[v for v in np.asarray(value, dtype=object).ravel()]) if len(value) else sym(0, 1)
-    try:
-        expr = sym(value) if not isinstance(value, sym) else value
-    except Exception as exc:  # noqa: BLE001 - re-raised with the argument's name
-        raise ValueError(f"{name} must return a CasADi expression, got {type(value).__name__}: {exc}") from exc
-    if expr.shape[1] != 1 and expr.shape[0] == 1:
-        expr = expr.T
-    if expr.shape[1] != 1:
-        raise ValueError(f"{name} must return a vector, got shape {expr.shape}")
-    if rows is not None and expr.shape[0] != rows:
-        raise ValueError(f"{name} must return {rows} entr{'y' if rows == 1 else 'ies'}, got shape {expr.shape}")
-    return expr
+__all__ = ["NonlinearMPC"]
 
 
 class NonlinearMPC:
@@ -132,17 +79,18 @@ class NonlinearMPC:
         ``g(x)``, a vector of ``n_g`` entries; ``g(x_j) >= margin_j`` is enforced
         elementwise for ``j = 1..N`` (``x_0`` is the measured state and is not
         constrained). Without ``tightening`` the margins are zero.
-    tightening : bool
-        If True, the margins are a parameter of shape ``(n_g, N)`` (column
+    tightening : bool or array_like
+        ``True``: the margins are a parameter of shape ``(n_g, N)`` (column
         ``j - 1`` for step ``j``) given per solve (default zeros): the
-        time-varying tightening ``X_j = X ~ B_j`` of (3.5b). Needs
-        ``state_constraints``.
-    terminal_set : callable, optional
-        ``s(x)``, a scalar; ``s(x_N) <= level`` is enforced (``X_f`` of (3.5b),
-        e.g. ``V(x) <= alpha_v`` of Assumption 5).
+        time-varying tightening ``X_j = X ~ B_j`` of (3.5b). An array: the same,
+        with these default margins (see :meth:`set_tightening`). ``False`` or
+        ``None``: no tightening. Needs ``state_constraints``.
+    terminal_set : callable or (H, h), optional
+        ``X_f`` of (3.5b): a scalar ``s(x)`` with ``s(x_N) <= terminal_level``
+        (e.g. ``V(x) <= alpha_v`` of Assumption 5), or a polyhedron ``H x_N <= h``.
     terminal_level : float, optional
-        Default ``level`` of ``terminal_set`` (a parameter: :meth:`solve` may
-        override it). Required with ``terminal_set``.
+        Default ``level`` of a callable ``terminal_set`` (a parameter: :meth:`solve` may
+        override it). Required with a callable ``terminal_set``.
     settings : NMPCSettings, optional
         Solver, options, warm start, iteration limit.
 
@@ -151,9 +99,15 @@ class NonlinearMPC:
     n, m, N : int
     n_g : int
         Number of state-constraint entries (0 without ``state_constraints``).
+    tightening : bool
+        Whether the margins are parameters.
+    margins : (n_g, N) ndarray or None
+        The default margins (with ``tightening``).
     symbolic : str
         ``"SX"`` or ``"MX"``: the CasADi symbol type the problem was built with
         (SX unless a callable fails on SX).
+    transcription : MultipleShootingOCP
+        The NLP the solver solves.
 
     Examples
     --------
@@ -177,187 +131,115 @@ class NonlinearMPC:
         u_bounds: tuple | None = None,
         input_constraints: Callable | None = None,
         state_constraints: Callable | None = None,
-        tightening: bool = False,
-        terminal_set: Callable | None = None,
+        tightening: bool | np.ndarray | None = False,
+        terminal_set: Callable | tuple | None = None,
         terminal_level: float | None = None,
         settings: NMPCSettings | None = None,
     ) -> None:
         self.n = n = positive_int("n", n)
         self.m = m = positive_int("m", m)
         self.N = N = positive_int("N", N)
-        for name, fn, required in (
-            ("f", f, True),
-            ("stage_cost", stage_cost, True),
-            ("terminal_cost", terminal_cost, False),
-            ("input_constraints", input_constraints, False),
-            ("state_constraints", state_constraints, False),
-            ("terminal_set", terminal_set, False),
-        ):
-            if (required or fn is not None) and not callable(fn):
-                raise ValueError(f"{name} must be callable, got {type(fn).__name__}")
+        check_callable("f", f)
+        check_callable("stage_cost", stage_cost)
+        for name, fn in (("terminal_cost", terminal_cost), ("input_constraints", input_constraints),
+                         ("state_constraints", state_constraints)):
+            check_callable(name, fn, required=False)
         if settings is None:
             settings = NMPCSettings()
         if not isinstance(settings, NMPCSettings):
-            raise ValueError(f"settings must be an NMPCSettings, got {type(settings).__name__}")
+            raise TypeError(f"settings must be an NMPCSettings, got {type(settings).__name__}")
         self.settings = settings
-        if not isinstance(tightening, (bool, np.bool_)):
-            raise ValueError(f"tightening must be a bool, got {tightening!r}")
-        if tightening and state_constraints is None:
-            raise ValueError("tightening=True needs state_constraints (the margins tighten g(x) >= margin)")
-        self.tightening = bool(tightening)
-        if terminal_set is not None:
+        default_margins = None
+        if tightening is None or isinstance(tightening, (bool, np.bool_)):
+            self.tightening = bool(tightening)
+        else:
+            self.tightening, default_margins = True, tightening
+        if self.tightening and state_constraints is None:
+            raise ValueError("tightening needs state_constraints (the margins tighten g(x) >= margin)")
+        self._level_default = None
+        if callable(terminal_set):
             if terminal_level is None:
                 raise ValueError("terminal_level is required with terminal_set (s(x_N) <= terminal_level)")
-            self._level_default = self._check_level("terminal_level", terminal_level)
+            self._level_default = real_scalar("terminal_level", terminal_level)
+        elif terminal_set is not None:
+            terminal_set = polyhedron("terminal_set", terminal_set, n)
+            if terminal_level is not None:
+                raise ValueError("terminal_level is for a level-set terminal_set s(x) <= level, "
+                                 "not for (H, h)")
         elif terminal_level is not None:
             raise ValueError("terminal_level given without terminal_set")
-        else:
-            self._level_default = None
         self._u_box = box_bounds("u_bounds", u_bounds, m)
-        self._fns = dict(
-            f=f, stage_cost=stage_cost, terminal_cost=terminal_cost,
-            input_constraints=input_constraints, state_constraints=state_constraints,
-            terminal_set=terminal_set,
-        )
+        kw = dict(u_bounds=self._u_box, input_constraints=input_constraints,
+                  state_constraints=state_constraints, tightening=self.tightening, terminal_set=terminal_set)
         try:
-            self._build(ca.SX)
+            ocp = MultipleShootingOCP(f, n, m, N, stage_cost, terminal_cost, sym=ca.SX, **kw)
             self.symbolic = "SX"
         except Exception:  # noqa: BLE001 - some models only trace with MX; errors re-raise below
-            self._build(ca.MX)
+            ocp = MultipleShootingOCP(f, n, m, N, stage_cost, terminal_cost, sym=ca.MX, **kw)
             self.symbolic = "MX"
-        self._last: NMPCSolution | None = None
-        self._k_last: int | None = None
-
-    # ------------------------------------------------------------ building
-
-    def _build(self, sym) -> None:
-        n, m, N = self.n, self.m, self.N
-        fns = self._fns
-        xs, us = sym.sym("x", n), sym.sym("u", m)
-        fx = _as_expr("f", fns["f"](xs, us), sym, n)
-        L = _as_expr("stage_cost", fns["stage_cost"](xs, us), sym, 1)
-        V = _as_expr("terminal_cost", fns["terminal_cost"](xs), sym, 1) if fns["terminal_cost"] else sym(1, 1)
-        F = ca.Function("f", [xs, us], [fx], ["x", "u"], ["x_next"])
-        Lf = ca.Function("L", [xs, us], [L])
-        Vf = ca.Function("V", [xs], [V])
-        cf = gf = sf = None
-        n_c = n_g = 0
-        if fns["input_constraints"] is not None:
-            c = _as_expr("input_constraints", fns["input_constraints"](us), sym)
-            n_c = c.shape[0]
-            cf = ca.Function("c", [us], [c])
-        if fns["state_constraints"] is not None:
-            g = _as_expr("state_constraints", fns["state_constraints"](xs), sym)
-            n_g = g.shape[0]
-            gf = ca.Function("g", [xs], [g])
-        if fns["terminal_set"] is not None:
-            s = _as_expr("terminal_set", fns["terminal_set"](xs), sym, 1)
-            sf = ca.Function("s", [xs], [s])
-        if self.tightening and n_g == 0:
-            raise ValueError("tightening=True but state_constraints returned no entries")
-
-        # parameters: p = [x0 (n); margins (n_g*N, column-major, if tightening); level (1, if terminal set)]
-        n_marg = n_g * N if self.tightening else 0
-        n_p = n + n_marg + (1 if sf is not None else 0)
-        p = sym.sym("p", n_p)
-        x0 = p[:n]
-        margins = ca.reshape(p[n:n + n_marg], n_g, N) if self.tightening else None
-        level = p[n + n_marg] if sf is not None else None
-
-        X = [sym.sym(f"X_{j}", n) for j in range(N + 1)]
-        U = [sym.sym(f"U_{j}", m) for j in range(N)]
-        w: list = []
-        g_all: list = []
-        lbg: list = []
-        ubg: list = []
-        cost = 0
-
-        def add(expr, lo, hi):
-            g_all.append(expr)
-            lbg.extend(np.broadcast_to(lo, (expr.shape[0],)).tolist())
-            ubg.extend(np.broadcast_to(hi, (expr.shape[0],)).tolist())
-
-        def state_con(j):  # g(x_j) >= margin_j, j = 1..N
-            if gf is not None:
-                gx = gf(X[j])
-                add(gx - margins[:, j - 1] if margins is not None else gx, 0.0, np.inf)
-
-        for j in range(N):  # stage by stage: the shooting gap, then the path constraints
-            w += [X[j], U[j]]
-            add(X[j + 1] - F(X[j], U[j]), 0.0, 0.0)
-            if j == 0:
-                add(X[0] - x0, 0.0, 0.0)
-            else:
-                state_con(j)
-            if cf is not None:
-                add(cf(U[j]), -np.inf, 0.0)
-            cost += Lf(X[j], U[j])
-        w.append(X[N])
-        state_con(N)
-        if sf is not None:
-            add(sf(X[N]) - level, -np.inf, 0.0)
-        cost += Vf(X[N])
-
-        stride = n + m
-        self._idx_X = np.array([[j * stride + i for i in range(n)] for j in range(N + 1)])
-        self._idx_U = np.array([[j * stride + n + i for i in range(m)] for j in range(N)])
-        n_w = N * stride + n
-        lbx = np.full(n_w, -np.inf)
-        ubx = np.full(n_w, np.inf)
-        if self._u_box is not None:
-            lbx[self._idx_U] = self._u_box[0]
-            ubx[self._idx_U] = self._u_box[1]
-        self._lbx, self._ubx = lbx, ubx
-        self._lbg, self._ubg = np.array(lbg), np.array(ubg)
-        self.n_g, self.n_c, self._n_marg = n_g, n_c, n_marg
-        self._F = F
-        nlp = {"x": ca.vertcat(*w), "p": p, "f": cost, "g": ca.vertcat(*g_all)}
-        opts = _solver_options(self.settings, (self._lbg == self._ubg).tolist())
+        self.transcription = ocp
+        self.n_g, self.n_c = ocp.n_g, ocp.n_c
+        self._F = ocp.F
+        opts = _solver_options(self.settings, ocp.equality.tolist())
         try:
-            self._solver = ca.nlpsol("nmpc", self.settings.solver, nlp, opts)
+            self._solver = ca.nlpsol("nmpc", self.settings.solver, ocp.nlp, opts)
         except RuntimeError as exc:
             raise ValueError(
                 f"settings.solver_options rejected by CasADi's {self.settings.solver!r} (or the problem "
                 f"does not fit it): {exc}"
             ) from exc
+        self.margins = None
+        if self.tightening:
+            self.set_tightening(default_margins)
+        self._last: Solution | None = None
+        self._k_last: int | None = None
 
-    # ------------------------------------------------------------ solving
+    # ------------------------------------------------------------ parameters
 
-    @staticmethod
-    def _check_level(name: str, level) -> float:
-        try:
-            value = float(level)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} must be a real number, got {level!r}") from exc
-        if not np.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {level!r}")
-        return value
+    def set_tightening(self, margins) -> None:
+        """Set the default margins of ``g(x_j) >= margin_j`` (``None``: zeros), shape ``(n_g, N)``.
 
-    def _propagate(self, x: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-        states = np.empty((self.N + 1, self.n))
-        states[0] = x
-        for j in range(self.N):
-            states[j + 1] = np.asarray(self._F(states[j], inputs[j])).reshape(-1)
-        return states
+        Only with ``tightening``; a scalar or an ``(n_g, 1)`` column broadcasts.
+        """
+        if not self.tightening:
+            raise ValueError("set_tightening needs an MPC built with tightening")
+        if margins is None:
+            self.margins = np.zeros((self.n_g, self.N))
+        else:
+            self.margins = self.transcription.check_margins(margins).copy()
 
-    def _shifted(self, prev: NMPCSolution, shift: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _parameters(self, x: np.ndarray, margins, terminal_level) -> np.ndarray:
+        if self.tightening:
+            marg = self.margins if margins is None else self.transcription.check_margins(margins)
+        elif margins is not None:
+            raise ValueError("margins given but the MPC was built with tightening=False")
+        else:
+            marg = None
+        if self._level_default is not None:
+            level = self._level_default
+            if terminal_level is not None:
+                level = real_scalar("terminal_level", terminal_level)
+        elif terminal_level is not None:
+            raise ValueError("terminal_level given but the MPC has no level-set terminal_set")
+        else:
+            level = None
+        return self.transcription.pack(x, marg, level)
+
+    # ------------------------------------------------------------ initial point
+
+    def _shifted(self, prev: Solution, shift: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Previous solution shifted by ``shift`` steps; the tail repeats the last input."""
-        N = self.N
-        U, X = prev.inputs, prev.states
-        u_last = U[-1]
-        inputs = np.vstack([U[shift:], np.repeat(u_last[None, :], shift, axis=0)])
-        states = np.empty_like(X)
-        states[: N + 1 - shift] = X[shift:]
-        for j in range(N + 1 - shift, N + 1):
-            nxt = np.asarray(self._F(states[j - 1], u_last)).reshape(-1)
-            states[j] = nxt if np.all(np.isfinite(nxt)) else states[j - 1]
+        tail_u = np.repeat(prev.inputs[-1:], shift, axis=0)
+        inputs = np.vstack([prev.inputs[shift:], tail_u])
+        tail_x = rollout(self.step, prev.states[-1], tail_u, hold_nonfinite=True)
+        states = np.vstack([prev.states[shift:], tail_x[1:]])
         states[0] = x
         return inputs, states
 
     def _guess(self, x: np.ndarray, k: int | None, initial_guess) -> tuple[np.ndarray, np.ndarray]:
         N, n, m = self.N, self.n, self.m
         if initial_guess is not None:
-            if isinstance(initial_guess, NMPCSolution):
+            if isinstance(initial_guess, Solution):
                 inputs, states = initial_guess.inputs, initial_guess.states
             elif isinstance(initial_guess, tuple) and len(initial_guess) == 2:
                 inputs, states = initial_guess
@@ -368,11 +250,11 @@ class NonlinearMPC:
                 states = None if states is None else np.asarray(states, dtype=float).reshape(N + 1, n)
             except (TypeError, ValueError) as exc:
                 raise ValueError(
-                    f"initial_guess must be an NMPCSolution, inputs of shape ({N}, {m}) or a tuple "
+                    f"initial_guess must be a Solution, inputs of shape ({N}, {m}) or a tuple "
                     f"(inputs ({N}, {m}), states ({N + 1}, {n}) or None): {exc}"
                 ) from exc
             if states is None:
-                states = self._propagate(x, inputs)
+                states = rollout(self.step, x, inputs)
             if not (np.all(np.isfinite(inputs)) and np.all(np.isfinite(states))):
                 raise ValueError("initial_guess has non-finite entries")
             return inputs, states
@@ -385,7 +267,10 @@ class NonlinearMPC:
         u0 = np.zeros(m) if self._u_box is None else np.clip(0.0, *self._u_box)
         return np.tile(u0, (N, 1)), np.tile(x, (N + 1, 1))
 
-    def solve(self, x, *, k: int | None = None, margins=None, terminal_level=None, initial_guess=None) -> NMPCSolution:
+    # ------------------------------------------------------------ solving
+
+    def solve(self, x, *, k: int | None = None, margins=None, terminal_level=None,
+              initial_guess=None) -> Solution:
         """Solve the OCP (3.5a)-(3.5b) at the state ``x``.
 
         Parameters
@@ -396,17 +281,20 @@ class NonlinearMPC:
             Current step; used for the warm-start shift and in error messages.
         margins : array_like, optional
             Tightening margins, shape ``(n_g, N)`` (column ``j - 1`` for step ``j``);
-            a scalar or an ``(n_g, 1)`` column broadcasts. Default zeros. Only with
-            ``tightening=True``.
+            a scalar or an ``(n_g, 1)`` column broadcasts. Default
+            :attr:`margins` (zeros unless set). Only with ``tightening``.
         terminal_level : float, optional
             Level of the terminal set; default the constructor's.
-        initial_guess : NMPCSolution, (N, m) inputs, or tuple (inputs, states)
+        initial_guess : Solution, (N, m) inputs, or tuple (inputs, states)
             Starting point; states ``None`` or omitted are simulated with ``f``
             from ``x``. Takes precedence over the warm start.
 
         Returns
         -------
-        NMPCSolution
+        Solution
+            With the multipliers ``lam_g``/``lam_x`` (in the layout of
+            :attr:`transcription`), ``gradient = dJ_N^*/dx`` (minus the
+            multiplier of ``x_0 - x = 0``) and ``parameters`` (the ``p`` solved with).
 
         Notes
         -----
@@ -420,56 +308,25 @@ class NonlinearMPC:
 
         Raises
         ------
-        ValueError
+        ValueError, TypeError
             Bad ``x`` (shape, non-finite), ``k``, ``margins``, ``terminal_level``
             or ``initial_guess``.
         SolveError
             If the solver does not report success (ipopt: ``return_status`` other
-            than ``Solve_Succeeded`` / ``Solved_To_Acceptable_Level``); the message
-            names the state, ``k`` and the status.
+            than ``Solve_Succeeded``, or ``Solved_To_Acceptable_Level`` unless
+            ``settings.accept_inaccurate``); the message names the state, ``k``
+            and the status.
         """
-        x_in = x
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != (self.n,):
-            raise ValueError(f"x must have shape ({self.n},), got {np.shape(x_in)}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError(f"x must be finite, got {x.tolist()}")
-        if k is not None:
-            if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
-                raise ValueError(f"k must be an integer or None, got {k!r}")
-            k = int(k)
-        parts = [x]
-        if self.tightening:
-            if margins is None:
-                marg = np.zeros((self.n_g, self.N))
-            else:
-                try:
-                    marg = np.broadcast_to(np.asarray(margins, dtype=float), (self.n_g, self.N))
-                except ValueError as exc:
-                    raise ValueError(
-                        f"margins must have shape ({self.n_g}, {self.N}) (n_g, N) or broadcast to it, "
-                        f"got {np.shape(margins)}"
-                    ) from exc
-                if not np.all(np.isfinite(marg)):
-                    raise ValueError("margins must be finite")
-            parts.append(marg.reshape(-1, order="F"))  # CasADi reshape is column-major
-        elif margins is not None:
-            raise ValueError("margins given but the MPC was built with tightening=False")
-        if self._level_default is not None:
-            level = self._level_default if terminal_level is None else self._check_level("terminal_level", terminal_level)
-            parts.append(np.array([level]))
-        elif terminal_level is not None:
-            raise ValueError("terminal_level given but the MPC has no terminal_set")
-        p = np.concatenate(parts)
-
+        x = check_state(x, self.n)
+        k = check_step(k)
+        p = self._parameters(x, margins, terminal_level)
+        ocp = self.transcription
         inputs0, states0 = self._guess(x, k, initial_guess)
-        w0 = np.empty(self._lbx.size)
-        w0[self._idx_X] = states0
-        w0[self._idx_U] = inputs0
+        w0 = ocp.initial_point(states0, inputs0)
 
         t0 = time.perf_counter()
         try:
-            res = self._solver(x0=w0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+            res = self._solver(x0=w0, p=p, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg)
         except RuntimeError as exc:
             raise SolveError(
                 f"NMPC solver {self.settings.solver} raised at x = {np.round(x, 6).tolist()}, k = {k}: {exc}",
@@ -477,35 +334,31 @@ class NonlinearMPC:
             ) from exc
         elapsed = time.perf_counter() - t0
         stats = self._solver.stats()
-        raw = stats.get("return_status", "unknown")
-        status = raw if isinstance(raw, str) else f"{stats.get('unified_return_status', 'unknown')} (code {raw})"
-        if self.settings.solver == "ipopt":
-            success = status in _IPOPT_OK
-        else:
-            success = bool(stats.get("success", False))
-        iterations = int(stats.get("iter_count", -1))
+        status, success, iterations = _solver_status(self.settings, stats)
         if not success:
-            raise SolveError(
-                f"NMPC OCP not solved at x = {np.round(x, 6).tolist()}, k = {k}: "
-                f"{self.settings.solver} status '{status}' after {iterations} iterations",
-                x=x, k=k, status=status, iterations=iterations,
-            )
-        wopt = np.asarray(res["x"]).reshape(-1)
-        sol = NMPCSolution(
-            inputs=wopt[self._idx_U].copy(),
-            states=wopt[self._idx_X].copy(),
+            raise solve_error("NMPC", x, k, status, f" ({self.settings.solver}, {iterations} iterations)",
+                              iterations=iterations)
+        states, inputs = ocp.unpack(res["x"])
+        lam_g = np.asarray(res["lam_g"], dtype=float).reshape(-1)
+        sol = Solution(
+            inputs=inputs,
+            states=states,
             cost=float(res["f"]),
             status=status,
             success=True,
             iterations=iterations,
             solve_time=float(stats.get("t_wall_total", elapsed)),
             k=k,
+            lam_g=lam_g,
+            lam_x=np.asarray(res["lam_x"], dtype=float).reshape(-1),
+            gradient=-lam_g[ocp.block("initial")],
+            parameters=p,
         )
         self._last, self._k_last = sol, k
         return sol
 
     @property
-    def last_solution(self) -> NMPCSolution | None:
+    def last_solution(self) -> Solution | None:
         """The latest successful solution (the warm-start source), or ``None``."""
         return self._last
 
@@ -523,11 +376,10 @@ class NonlinearMPC:
 
     def predict(self, x, inputs) -> np.ndarray:
         """``x^(k+j|k)``, ``j = 0..N``: forward integration of the nominal model (1.1) from ``x``."""
-        return self._propagate(np.asarray(x, float).reshape(-1), np.asarray(inputs, float))
+        return rollout(self.step, x, inputs)
 
-    def controller(self, reference: str = "rollout", *, margins=None,
-                   terminal_level=None) -> Callable[[np.ndarray, int], Plan]:
-        """Adapter for :func:`etmpc.simulate.simulate` (Algorithm 2).
+    def controller(self, reference: str = "rollout", *, margins=None, terminal_level=None) -> Controller:
+        """Adapter for :func:`etmpc.simulate.simulate` (Algorithm 2; :func:`~etmpc.control.as_controller`).
 
         The whole optimal sequence of (3.5a)-(3.5b) runs open loop and the error
         (3.4) is measured against the predicted states. The step ``k`` is passed on
@@ -545,12 +397,4 @@ class NonlinearMPC:
             which satisfy the dynamics only to the solver's tolerance (with the large
             ``L_{Z_m}`` of Chapter 3 that residual alone can trigger updates).
         """
-        if reference not in ("rollout", "solver"):
-            raise ValueError(f"reference must be 'rollout' or 'solver', got {reference!r}")
-
-        def controller(x: np.ndarray, k: int) -> Plan:
-            sol = self.solve(x, k=k, margins=margins, terminal_level=terminal_level)
-            ref = self._propagate(np.asarray(x, float), sol.inputs) if reference == "rollout" else sol.states
-            return Plan(inputs=sol.inputs, reference=ref, hold=False, cost=sol.cost)
-
-        return controller
+        return as_controller(self, reference=reference, margins=margins, terminal_level=terminal_level)

@@ -21,20 +21,18 @@ from __future__ import annotations
 
 import os
 import sys
-import time
-from dataclasses import dataclass, field
-from typing import Any, Callable
+from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
 
-from .._validation import as_matrix, box_bounds, positive_int
-from ..errors import SolveError
+from .._validation import as_matrix, box_bounds, positive_int, positive_scalar
 from ..models.pwa import PWASystem
-from ..theory.ch03 import _norm_p
-from .base import Plan
+from ..theory.ch03 import cost_norm_order
+from .base import Controller, Solution, as_controller, check_state, check_step, polyhedron, rollout
+from .linear import LinearMPCSettings, resolve_settings, solve_cvxpy
 
-__all__ = ["PWAMPC", "PWAMPCSolution"]
+__all__ = ["PWAMPC", "PWAMPCSettings"]
 
 
 _HIGHS_BANNER_DONE = False
@@ -74,35 +72,29 @@ def _cp_norm(expr, p: float):
 
 
 @dataclass(frozen=True)
-class PWAMPCSolution:
-    """Solution of one PWA OCP.
+class PWAMPCSettings(LinearMPCSettings):
+    """Solver settings of :class:`PWAMPC`: those of :class:`~etmpc.control.LinearMPCSettings`
+    with the MILP solver ``"HIGHS"`` as default.
 
-    Attributes
-    ----------
-    inputs : (N, m) ndarray
-        Optimal ``u*(k|k), ..., u*(k+N-1|k)``.
-    states : (N+1, n) ndarray
-        Predicted ``x^(k|k) = x, ..., x^(k+N|k)`` (the MILP's values).
-    modes : (N,) int ndarray
-        Mode of ``x^(k+i|k)``, ``i = 0..N-1`` (``modes[0] = system.mode(x)``).
-    cost : float
-        ``J_N^*(x)`` of (3.5a), including the constant ``||Q x||_p``.
-    status : str
-        Solver status.
-    solve_time : float
-        Wall-clock seconds of ``problem.solve``, cvxpy's parameter substitution
-        included (information only).
+    For HiGHS the default ``mip_feasibility_tolerance`` is ``1e-9`` (HiGHS's own is
+    ``1e-6``); an entry of ``solver_options`` overrides it.
     """
 
-    inputs: np.ndarray
-    states: np.ndarray
-    modes: np.ndarray
-    cost: float
-    status: str
-    solve_time: float
+    solver: str = "HIGHS"
 
 
-@dataclass
+def _radii(N: int, radii) -> np.ndarray:
+    """The radii ``r_1..r_{N-1}`` of a ``tightening`` argument (``None``/``False``/``True``: zeros)."""
+    if radii is None or isinstance(radii, (bool, np.bool_)):
+        return np.zeros(N - 1)
+    r = np.asarray(radii, dtype=float).reshape(-1)
+    if r.shape != (N - 1,):
+        raise ValueError(f"tightening needs N-1 = {N - 1} radii (i = 1..N-1), got shape {r.shape}")
+    if not np.all(np.isfinite(r)) or np.any(r < 0):
+        raise ValueError(f"tightening radii must be finite and >= 0, got {r.tolist()}")
+    return r
+
+
 class PWAMPC:
     """MPC (3.5a)-(3.5b) for a PWA system with 1- or inf-norm costs, as a MILP.
 
@@ -123,14 +115,15 @@ class PWAMPC:
     norm : {1, inf}
         The norm ``p`` of the costs.
     u_bounds, x_bounds : (lower, upper)
-        Input box ``U`` and state box ``X`` (scalars broadcast). Both are required:
-        the big-M constants are computed from them.
+        Input box ``U`` and state box ``X`` (scalars broadcast). Both are required
+        and finite: the big-M constants are computed from them.
     terminal_set : (H_f, h_f), optional
-        ``H_f x_N <= h_f``.
-    tightening : (N-1,) array_like, optional
-        Radii ``r_i`` of the Euclidean balls ``B_i``, ``i = 1..N-1`` (zero if
-        omitted; :func:`tightening_radii`). A ``cp.Parameter``: change it with
-        :meth:`set_tightening` without rebuilding.
+        ``H_f x_N <= h_f`` (a polyhedron: an ellipsoid would not keep the MILP linear).
+    tightening : (N-1,) array_like or bool, optional
+        Radii ``r_i`` of the Euclidean balls ``B_i``, ``i = 1..N-1``
+        (:func:`tightening_radii`); ``None``, ``False`` or ``True`` start from zero
+        radii. A ``cp.Parameter``: change it with :meth:`set_tightening` without
+        rebuilding.
     boundary_eps : float
         Margin that makes a region's rows on a shared facet of a lower-index
         region strict in the MILP (``a'x <= b - eps ||a||``), matching the
@@ -144,6 +137,22 @@ class PWAMPC:
         Passed to ``problem.solve``; solvers are quiet unless ``verbose=True`` is given.
         For HiGHS the default ``mip_feasibility_tolerance`` is ``1e-9`` (HiGHS's own
         is ``1e-6``); an entry here overrides it.
+    settings : PWAMPCSettings, optional
+        Solver, options and ``accept_inaccurate`` in one object (instead of
+        ``solver``/``solver_options``).
+
+    Attributes
+    ----------
+    system : PWASystem
+    Q, R, P : ndarray
+    N, n, m, s : int
+    p : float
+        The norm (1 or inf).
+    tightening : (N-1,) ndarray
+        The current radii.
+    u_bounds, x_bounds, terminal_set, boundary_eps, solver, solver_options, settings
+        As given (validated).
+    problem : cvxpy.Problem
 
     Notes
     -----
@@ -173,39 +182,37 @@ class PWAMPC:
     with ``r_i > 0`` the origin is not in ``X_i`` there.
     """
 
-    system: PWASystem
-    Q: Any
-    R: Any
-    N: int
-    P: Any = None
-    norm: Any = 1
-    u_bounds: tuple | None = None
-    x_bounds: tuple | None = None
-    terminal_set: tuple | None = None
-    tightening: Any = None
-    boundary_eps: float = 1e-5
-    solver: str = "HIGHS"
-    solver_options: dict = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        sysm = self.system
-        if not isinstance(sysm, PWASystem):
-            raise TypeError(f"system must be a PWASystem, got {type(sysm).__name__}")
+    def __init__(self, system: PWASystem, Q, R, N: int, P=None, norm=1, u_bounds: tuple | None = None,
+                 x_bounds: tuple | None = None, terminal_set=None, tightening=None,
+                 boundary_eps: float = 1e-5, solver: str = "HIGHS", solver_options: dict | None = None, *,
+                 settings: PWAMPCSettings | None = None) -> None:
+        if not isinstance(system, PWASystem):
+            raise TypeError(f"system must be a PWASystem, got {type(system).__name__}")
+        self.system = sysm = system
         n, m, s = sysm.n, sysm.m, sysm.s
-        Q = as_matrix("Q", self.Q, (None, n))
-        R = as_matrix("R", self.R, (None, m))
-        P = np.zeros((1, n)) if self.P is None else as_matrix("P", self.P, (None, n))
-        p = _norm_p(self.norm)
-        N = positive_int("N", self.N)
-        ub = box_bounds("u_bounds", self.u_bounds, m)
-        xb = box_bounds("x_bounds", self.x_bounds, n)
+        self.Q = as_matrix("Q", Q, (None, n))
+        self.R = as_matrix("R", R, (None, m))
+        self.P = np.zeros((1, n)) if P is None else as_matrix("P", P, (None, n))
+        self.norm, self.p = norm, cost_norm_order(norm)
+        self.N = N = positive_int("N", N)
+        ub = box_bounds("u_bounds", u_bounds, m, finite=True)
+        xb = box_bounds("x_bounds", x_bounds, n, finite=True)
         if ub is None or xb is None:
             raise ValueError("PWAMPC needs u_bounds and x_bounds: the big-M constants are computed from them")
-        if not (self.boundary_eps >= 0):
-            raise ValueError(f"boundary_eps must be >= 0, got {self.boundary_eps!r}")
-        self.Q, self.R, self.P, self.N, self.p = Q, R, P, N, p
+        self.u_bounds, self.x_bounds, self.terminal_set = u_bounds, x_bounds, terminal_set
+        self.boundary_eps = positive_scalar("boundary_eps", boundary_eps, allow_zero=True)
+        self.settings = resolve_settings(PWAMPCSettings, settings, solver, solver_options)
+        self.solver, self.solver_options = self.settings.solver, self.settings.solver_options
         self.n, self.m, self.s = n, m, s
         self._ub, self._xb = ub, xb
+        self._build()
+        self.set_tightening(tightening)
+        if self.solver == "HIGHS" and not self.solver_options.get("verbose", False):
+            _consume_highs_banner()
+
+    def _build(self) -> None:
+        sysm, n, m, s, N, p = self.system, self.n, self.m, self.s, self.N, self.p
+        Q, R, P, ub, xb = self.Q, self.R, self.P, self._ub, self._xb
 
         # ---- big-M constants from the boxes
         cx, rx = (xb[0] + xb[1]) / 2, (xb[1] - xb[0]) / 2
@@ -232,8 +239,10 @@ class PWAMPC:
         # x_1 .. x_N in X and u_0 .. u_{N-1} in U as variable bounds (hard; the
         # big-M constants rely on them; finite bounds also keep cvxpy's bound
         # propagation for norm_inf free of inf * 0)
-        X = cp.Variable((n, N), name="X", bounds=[np.repeat(xb[0][:, None], N, 1), np.repeat(xb[1][:, None], N, 1)])
-        U = cp.Variable((m, N), name="U", bounds=[np.repeat(ub[0][:, None], N, 1), np.repeat(ub[1][:, None], N, 1)])
+        X = cp.Variable((n, N), name="X",
+                        bounds=[np.repeat(xb[0][:, None], N, 1), np.repeat(xb[1][:, None], N, 1)])
+        U = cp.Variable((m, N), name="U",
+                        bounds=[np.repeat(ub[0][:, None], N, 1), np.repeat(ub[1][:, None], N, 1)])
         cons = [X[:, 0] == self._y0 + self._B0 @ U[:, 0]]
         cost = _cp_norm(R @ U[:, 0], p)  # ||Q x_0||_p is a constant, added in solve()
         self._delta = None
@@ -258,95 +267,82 @@ class PWAMPC:
             self._delta = delta
         cost += _cp_norm(P @ X[:, N - 1], p)  # terminal cost on x_N
         if self.terminal_set is not None:
-            Hf = as_matrix("terminal_set H", self.terminal_set[0], (None, n))
-            hf = np.asarray(self.terminal_set[1], dtype=float).reshape(-1)
-            if hf.size != Hf.shape[0]:
-                raise ValueError(f"terminal_set: H has {Hf.shape[0]} rows but h has {hf.size} entries")
+            Hf, hf = polyhedron("terminal_set", self.terminal_set, n)
             cons.append(Hf @ X[:, N - 1] <= hf)
         self._X, self._U = X, U
         self.problem = cp.Problem(cp.Minimize(cost), cons)
         if not self.problem.is_dpp():
             raise RuntimeError("internal error: the PWA MPC problem is not DPP")
-        self.set_tightening(self.tightening)
-        if self.solver == "HIGHS" and not self.solver_options.get("verbose", False):
-            _consume_highs_banner()
 
     def set_tightening(self, radii) -> None:
-        """Set the radii ``r_1..r_{N-1}`` of ``B_i`` (``None``: no tightening)."""
-        r = np.zeros(self.N - 1) if radii is None else np.asarray(radii, dtype=float).reshape(-1)
-        if r.shape != (self.N - 1,):
-            raise ValueError(f"tightening needs N-1 = {self.N - 1} radii (i = 1..N-1), got shape {r.shape}")
-        if not np.all(np.isfinite(r)) or np.any(r < 0):
-            raise ValueError(f"tightening radii must be finite and >= 0, got {r.tolist()}")
+        """Set the radii ``r_1..r_{N-1}`` of ``B_i`` (``None``/``False``/``True``: zeros)."""
+        r = _radii(self.N, radii)
         self.tightening = r
         if self._r is not None:
             self._r.value = r
 
-    def solve(self, x) -> PWAMPCSolution:
-        """Solve the OCP at state ``x``.
+    def solve(self, x, *, k: int | None = None) -> Solution:
+        """Solve the OCP (3.5a)-(3.5b) of Section 3.5 at the state ``x``.
+
+        Returns
+        -------
+        Solution
+            With ``modes`` (the mode of each predicted state) and ``states`` the
+            MILP's values; ``cost`` includes the constant ``||Q x||_p``.
 
         Raises
         ------
         ValueError
-            If ``x`` lies in no region (from :meth:`PWASystem.mode`).
+            If ``x`` has the wrong shape, is not finite, or lies in no region (from
+            :meth:`PWASystem.mode`); a bad ``k``.
         SolveError
-            If the status is not optimal (infeasible, solver error); the message
-            names the state and the status.
+            If the status is not optimal (infeasible, solver error, and
+            ``optimal_inaccurate`` unless ``settings.accept_inaccurate``); the
+            message names the state, ``k`` and the status.
         """
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != (self.n,):
-            raise ValueError(f"x must have shape ({self.n},), got {x.shape}")
+        x = check_state(x, self.n)
+        k = check_step(k)
         sysm = self.system
         sigma = sysm.mode(x)
         self._y0.value = sysm.A[sigma] @ x + sysm.c[sigma]
         self._B0.value = sysm.B[sigma]
-        opts = {"verbose": False, **(_HIGHS_DEFAULTS if self.solver == "HIGHS" else {}), **self.solver_options}
-        t0 = time.perf_counter()
-        try:
-            self.problem.solve(solver=self.solver, **opts)
-        except cp.error.SolverError as exc:
-            raise SolveError(f"PWA MPC solver {self.solver} failed at x = {x.tolist()}: {exc}") from exc
-        elapsed = time.perf_counter() - t0
-        status = self.problem.status
-        if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self._U.value is None:
-            raise SolveError(
-                f"PWA MPC OCP not solved at x = {np.round(x, 6).tolist()}: status '{status}'"
-                + (" (the state is outside the feasible set X_N)"
-                   if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) else "")
-            )
+        defaults = _HIGHS_DEFAULTS if self.solver == "HIGHS" else {}
+        opts = {"verbose": False, **defaults, **self.solver_options}
+        status, elapsed, iterations = solve_cvxpy(self.problem, self._U, self.settings, opts,
+                                                  label="PWA MPC", x=x, k=k)
         modes = np.empty(self.N, dtype=int)
         modes[0] = sigma
         if self._delta is not None:
             modes[1:] = np.argmax(np.asarray(self._delta.value), axis=0)
         states = np.vstack([x[None, :], np.asarray(self._X.value).T])
         cost = float(self.problem.value) + float(np.linalg.norm(self.Q @ x, self.p))
-        return PWAMPCSolution(
-            inputs=np.asarray(self._U.value).T.copy(), states=states, modes=modes,
-            cost=cost, status=status, solve_time=elapsed,
+        return Solution(
+            inputs=np.asarray(self._U.value).T.copy(), states=states, cost=cost, status=status,
+            iterations=iterations, solve_time=elapsed, k=k, modes=modes,
         )
 
+    def step(self, x, u) -> np.ndarray:
+        """The PWA model (3.37), :meth:`PWASystem.step`."""
+        return self.system.step(x, u)
+
     def cost_of(self, x, inputs) -> float:
-        """``J_N(x, u_F)`` of (3.5a) along :meth:`PWASystem.rollout` (constraints not checked)."""
+        """``J_N(x, u_F)`` of (3.5a) along the model's rollout (constraints not checked)."""
         U = np.asarray(inputs, dtype=float).reshape(self.N, self.m)
-        X = self.system.rollout(x, U)
+        X = rollout(self.step, x, U)
         p = self.p
         J = sum(np.linalg.norm(self.Q @ X[i], p) + np.linalg.norm(self.R @ U[i], p) for i in range(self.N))
         return float(J + np.linalg.norm(self.P @ X[self.N], p))
 
-    def feedback(self, x) -> np.ndarray:
+    def feedback(self, x, k: int | None = None) -> np.ndarray:
         """The receding-horizon law ``kappa_N(x) = u*(0; x)``."""
-        return self.solve(x).inputs[0]
+        return self.solve(x, k=k).inputs[0]
 
-    def controller(self) -> Callable[[np.ndarray, int], Plan]:
+    def controller(self) -> Controller:
         """Adapter for :func:`etmpc.simulate.simulate`: the optimal sequence runs open loop.
 
-        The reference is the forward simulation of the PWA model
-        (:meth:`PWASystem.rollout`) from ``x`` under the optimal inputs, i.e. the
-        nominal ``x^(k+j|k)`` the error (3.39) is measured against.
+        The reference is the forward simulation of the PWA model (:meth:`step`)
+        from ``x`` under the optimal inputs, i.e. the nominal ``x^(k+j|k)`` the
+        error (3.39) is measured against (:func:`~etmpc.control.as_controller`
+        with ``reference="rollout"``).
         """
-        def controller(x: np.ndarray, k: int) -> Plan:
-            sol = self.solve(x)
-            ref = self.system.rollout(x, sol.inputs)
-            return Plan(inputs=sol.inputs, reference=ref, hold=False, cost=sol.cost)
-
-        return controller
+        return as_controller(self, reference="rollout")

@@ -1,7 +1,31 @@
 """Assembled examples of the thesis, ready for the notebooks (one module per example).
 
 In the manner of do-mpc's ``template_model`` / ``template_mpc``: a notebook imports
-a ready example instead of building it cell by cell.
+a ready example instead of building it cell by cell. Each module has a frozen
+parameters dataclass (every field with its value, meaning and source: the thesis
+or "chosen here" and why), a ``make_*(**overrides)`` that assembles the example,
+and a frozen result with the assembled pieces and ``run(rule, case)`` for
+:func:`etmpc.simulate.run_grid`:
+
+==========================  =================================================
+:func:`make_arm`            Chapter 3, Example 1: the two-link manipulator
+:func:`make_vehicle`        Chapter 3, Example 2: the unicycle with a camera
+:func:`make_pendulums`      Section 3.4: two coupled pendulums, decentralized
+:func:`make_pwa`            Section 3.5: the Bemporad-Morari PWA benchmark
+==========================  =================================================
+
+``etmpc.examples.arm`` etc. are the modules; :class:`Case` says nominal or perturbed.
 """
 
-__all__: list[str] = []
+from . import arm
+from . import vehicle
+from . import pendulums
+from . import pwa
+from ._params import describe
+from ._common import Case
+from .arm import *  # noqa: F401,F403
+from .vehicle import *  # noqa: F401,F403
+from .pendulums import *  # noqa: F401,F403
+from .pwa import *  # noqa: F401,F403
+
+__all__ = ["Case", "describe", *arm.__all__, *vehicle.__all__, *pendulums.__all__, *pwa.__all__]

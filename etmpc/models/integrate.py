@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._validation import as_vector, check_callable, positive_int, positive_scalar
+
 __all__ = ["linearize", "rk4", "state_jacobian"]
 
 
@@ -29,9 +31,20 @@ def _ops(z):
 
 
 def rk4(fc, dt: float):
-    """Discretise ``x' = fc(x, u)`` with one classical Runge-Kutta step of length ``dt`` (u held)."""
-    if dt <= 0:
-        raise ValueError(f"dt must be positive, got {dt}")
+    """Discretise ``x' = fc(x, u)`` with one classical Runge-Kutta step of length ``dt`` (u held).
+
+    ``dt`` must be finite and positive. The returned ``f(x, u)`` works on NumPy
+    arrays and CasADi symbols alike.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = rk4(lambda x, u: u + 0 * x, 0.5)      # x' = u: one step is x + dt u
+    >>> f(np.array([1.0]), np.array([2.0]))
+    array([2.])
+    """
+    check_callable("fc", fc)
+    dt = positive_scalar("dt", dt)
 
     def f(x, u):
         k1 = fc(x, u)
@@ -47,12 +60,14 @@ def linearize(f, n: int, m: int, x_eq=None, u_eq=None) -> tuple[np.ndarray, np.n
     """``(A, B) = (df/dx, df/du)`` at ``(x_eq, u_eq)`` (default the origin), by CasADi's AD."""
     import casadi as ca
 
+    check_callable("f", f)
+    n, m = positive_int("n", n), positive_int("m", m)
     x = ca.SX.sym("x", n)
     u = ca.SX.sym("u", m)
     fx = f(x, u)
     J = ca.Function("J", [x, u], [ca.jacobian(fx, x), ca.jacobian(fx, u)])
-    xe = np.zeros(n) if x_eq is None else np.asarray(x_eq, float)
-    ue = np.zeros(m) if u_eq is None else np.asarray(u_eq, float)
+    xe = np.zeros(n) if x_eq is None else as_vector("x_eq", x_eq, n)
+    ue = np.zeros(m) if u_eq is None else as_vector("u_eq", u_eq, m)
     A, B = J(xe, ue)
     return np.array(A), np.array(B)
 
@@ -62,6 +77,8 @@ def state_jacobian(f, n: int, m: int):
     over the box ``X x U`` (``L_f`` is the Lipschitz constant in ``x`` on ``X x U``, Section 3.3.1)."""
     import casadi as ca
 
+    check_callable("f", f)
+    n, m = positive_int("n", n), positive_int("m", m)
     x = ca.SX.sym("x", n)
     u = ca.SX.sym("u", m)
     J = ca.Function("Jx", [x, u], [ca.jacobian(f(x, u), x)])

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import as_vector, check_sigma, lq_matrices, positive_int, positive_scalar
+
 __all__ = ["LTIExample", "assumption1_example", "example_2_40", "stable_constrained_example"]
 
 
@@ -33,6 +35,10 @@ class LTIExample:
         MPC horizon, where the example has one.
     sources : dict
         Where each value comes from.
+
+    The constructor validates shapes (``Q`` n x n and ``R`` m x m positive
+    semidefinite, ``x0`` of n entries), ``sigma`` in (0, 1), ``u_max > 0`` and
+    ``N >= 1``, and stores float arrays.
     """
 
     A: np.ndarray
@@ -44,6 +50,18 @@ class LTIExample:
     u_max: float | None = None
     N: int | None = None
     sources: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        A, B, Q, R = lq_matrices(self.A, self.B, self.Q, self.R)
+        checked = dict(A=A, B=B, Q=Q, R=R, x0=as_vector("x0", self.x0, A.shape[0]))
+        if self.sigma is not None:
+            checked["sigma"] = check_sigma(self.sigma)
+        if self.u_max is not None:
+            checked["u_max"] = positive_scalar("u_max", self.u_max)
+        if self.N is not None:
+            checked["N"] = positive_int("N", self.N)
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
 
     def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Nominal successor ``A x + B u``."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .._validation import check_fields, check_instance
 from .integrate import _ops
 
 __all__ = ["ManipulatorParams", "manipulator_dynamics"]
@@ -21,6 +22,9 @@ class ManipulatorParams:
     ``x = 0`` (hanging at rest) is an equilibrium with zero torque, ``f(0, 0) = 0``.
     Torque bound ``|tau_i| <= 40 N m`` (chosen: above the 29.4 N m of gravity torque
     at the initial state).
+
+    Every field must be finite; masses, lengths and ``tau_max`` positive, ``g >= 0``
+    (``ValueError`` naming the field otherwise).
     """
 
     m1: float = 1.0
@@ -29,6 +33,9 @@ class ManipulatorParams:
     l2: float = 1.0
     g: float = 9.81
     tau_max: float = 40.0
+
+    def __post_init__(self) -> None:
+        check_fields(self, positive=("m1", "m2", "l1", "l2", "tau_max"), nonnegative=("g",))
 
 
 def manipulator_dynamics(p: ManipulatorParams = ManipulatorParams()):
@@ -42,6 +49,7 @@ def manipulator_dynamics(p: ManipulatorParams = ManipulatorParams()):
 
     (``q1`` from the downward vertical, ``q2`` relative to link 1).
     """
+    check_instance("p", p, ManipulatorParams)
 
     def fc(x, u):
         sin, cos, vcat = _ops(x)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import as_vector, check_fields
 from .integrate import _ops
 
 __all__ = ["CoupledPendulums"]
@@ -26,7 +27,9 @@ class CoupledPendulums:
     so that the interconnection ``g_s(0) = 0`` and ``||g_s(x)|| <= dt kappa ||x_other||``
     as (3.30) requires (``L_{g_s,other} = dt kappa``). Unit mass and length,
     ``g = 9.81``, damping ``c = 0.5``, coupling ``kappa = 2``, ``dt = 0.05 s``,
-    ``|u_s| <= 5``: chosen as a plain, documented mechanical example.
+    ``|u_s| <= 5``: chosen as a plain, documented mechanical example. Every field
+    must be finite; ``dt``, ``length``, ``u_max`` positive, ``g``, ``damping``,
+    ``kappa`` >= 0 (``ValueError`` naming the field otherwise).
     """
 
     dt: float = 0.05
@@ -35,6 +38,9 @@ class CoupledPendulums:
     damping: float = 0.5
     kappa: float = 2.0
     u_max: float = 5.0
+
+    def __post_init__(self) -> None:
+        check_fields(self, positive=("dt", "length", "u_max"), nonnegative=("g", "damping", "kappa"))
 
     def local(self):
         """``f_s(x_s, u_s)``: the nominal model each agent's NMPC uses (3.33)."""
@@ -55,8 +61,8 @@ class CoupledPendulums:
         f = self.local()
 
         def step(x, u):
-            x = np.asarray(x, float)
-            u = np.asarray(u, float)
+            x = as_vector("x", x, 4)
+            u = as_vector("u", u, 2)
             x1, x2 = x[:2], x[2:]
             g1 = np.array([0.0, self.dt * self.kappa * x2[0]])
             g2 = np.array([0.0, self.dt * self.kappa * x1[0]])

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import as_matrix
+from .._validation import as_array, as_matrix, as_vector, positive_scalar
 
 __all__ = ["PWAExample", "PWASystem", "bemporad_morari_pwa"]
 
@@ -35,7 +35,9 @@ class PWASystem:
     c : (s, n) array_like, optional
         Affine terms (zero if omitted; the thesis's (3.37) is linear).
     tol : float
-        Absolute tolerance of the membership test ``H_j x <= h_j + tol``.
+        Absolute tolerance of the membership test ``H_j x <= h_j + tol`` (>= 0).
+
+    All arrays must be real and finite (``ValueError`` naming the argument).
 
     Notes
     -----
@@ -53,39 +55,31 @@ class PWASystem:
     tol: float = 1e-9
 
     def __post_init__(self) -> None:
-        A = np.asarray(self.A, dtype=float)
+        A = as_array("A", self.A)
         if A.ndim != 3 or A.shape[1] != A.shape[2]:
             raise ValueError(f"A must have shape (s, n, n) (one square matrix per mode), got {A.shape}")
         s, n = A.shape[0], A.shape[1]
-        if s < 1:
-            raise ValueError("a PWA system needs at least one mode")
-        B = np.asarray(self.B, dtype=float)
+        B = as_array("B", self.B)
         if B.ndim == 2 and s == 1:
             B = B[None]
         if B.ndim != 3 or B.shape[:2] != (s, n):
             raise ValueError(f"B must have shape (s, n, m) = ({s}, {n}, m), got {B.shape}")
-        c = np.zeros((s, n)) if self.c is None else np.asarray(self.c, dtype=float)
+        c = np.zeros((s, n)) if self.c is None else as_array("c", self.c)
         if c.shape != (s, n):
             raise ValueError(f"c must have shape (s, n) = ({s}, {n}), got {c.shape}")
-        for name, arr in (("A", A), ("B", B), ("c", c)):
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} has non-finite entries")
         if len(self.H) != s or len(self.h) != s:
             raise ValueError(f"H and h must list one region per mode: {s} modes, {len(self.H)} H, {len(self.h)} h")
         Hs, hs = [], []
         for j, (Hj, hj) in enumerate(zip(self.H, self.h)):
-            Hj = as_matrix(f"H[{j}]", np.atleast_2d(np.asarray(Hj, dtype=float)), (None, n))
-            hj = np.asarray(hj, dtype=float).reshape(-1)
+            Hj = as_matrix(f"H[{j}]", np.atleast_2d(as_array(f"H[{j}]", Hj)), (None, n))
+            hj = as_vector(f"h[{j}]", hj)
             if hj.size != Hj.shape[0]:
                 raise ValueError(f"region {j}: H[{j}] has {Hj.shape[0]} rows but h[{j}] has {hj.size} entries")
-            if not np.all(np.isfinite(hj)):
-                raise ValueError(f"h[{j}] has non-finite entries")
             if np.any(np.linalg.norm(Hj, axis=1) == 0):
                 raise ValueError(f"H[{j}] has a zero row")
             Hs.append(Hj)
             hs.append(hj)
-        if not (self.tol >= 0):
-            raise ValueError(f"tol must be >= 0, got {self.tol!r}")
+        object.__setattr__(self, "tol", positive_scalar("tol", self.tol, allow_zero=True))
         object.__setattr__(self, "A", A)
         object.__setattr__(self, "B", B)
         object.__setattr__(self, "c", c)
@@ -106,10 +100,7 @@ class PWASystem:
         return self.B.shape[2]
 
     def _x(self, x) -> np.ndarray:
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if x.shape != (self.n,):
-            raise ValueError(f"x must have shape ({self.n},), got {x.shape}")
-        return x
+        return as_vector("x", x, self.n)
 
     def contains(self, j: int, x) -> bool:
         """Whether ``x`` lies in the closed region ``Omega_j`` (within ``tol``)."""
@@ -133,16 +124,14 @@ class PWASystem:
     def step(self, x, u) -> np.ndarray:
         """Nominal successor (3.37): ``A_j x + B_j u + c_j`` with ``j = mode(x)``."""
         x = self._x(x)
-        u = np.asarray(u, dtype=float).reshape(-1)
-        if u.shape != (self.m,):
-            raise ValueError(f"u must have shape ({self.m},), got {u.shape}")
+        u = as_vector("u", u, self.m)
         j = self.mode(x)
         return self.A[j] @ x + self.B[j] @ u + self.c[j]
 
     def rollout(self, x0, inputs) -> np.ndarray:
         """States ``x_0 = x0, ..., x_L`` under ``inputs`` (shape ``(L, m)``): shape ``(L+1, n)``."""
         x = self._x(x0)
-        U = np.asarray(inputs, dtype=float).reshape(-1, self.m)
+        U = np.zeros((0, self.m)) if np.size(inputs) == 0 else as_vector("inputs", inputs).reshape(-1, self.m)
         X = [x]
         for u in U:
             X.append(self.step(X[-1], u))

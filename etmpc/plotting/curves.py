@@ -7,13 +7,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ._style import _stem
+from ._style import _series, _stem
 
 __all__ = ["plot_cost_comparison", "plot_inter_event_times", "plot_self_trigger"]
 
 
 def plot_self_trigger(y_norm_sq: np.ndarray, f: np.ndarray, D: np.ndarray, *, titles=("", "")) -> Figure:
     """Fig. 2-2 and 2-3 style: ``||y||^2`` vs ``f = (1+mu^2)||I~y||^2``, and ``D = ||y||^2 - f`` (2.43)."""
+    y_norm_sq, f, D = _series(y_norm_sq=y_norm_sq, f=f, D=D)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, layout="constrained")
     k = np.arange(len(D))
     _stem(a1, k, y_norm_sq, "tab:red", r"$\|y(k)\|^2$")
@@ -35,6 +36,7 @@ def plot_self_trigger(y_norm_sq: np.ndarray, f: np.ndarray, D: np.ndarray, *, ti
 def plot_inter_event_times(x_values: np.ndarray, y_values: np.ndarray, *, xlabel: str, ylabel: str,
                            marks: dict[str, float] | None = None, title: str = "") -> Figure:
     """A sweep: e.g. mean inter-event time against the threshold ``mu``; ``marks`` draws vertical lines."""
+    x_values, y_values = _series(x_values=x_values, y_values=y_values)
     fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
     ax.plot(x_values, y_values, marker=".", color="tab:red")
     for i, (lab, v) in enumerate((marks or {}).items()):
@@ -49,6 +51,7 @@ def plot_inter_event_times(x_values: np.ndarray, y_values: np.ndarray, *, xlabel
 
 def plot_cost_comparison(k: np.ndarray, feasible: np.ndarray, optimal: np.ndarray, *, title: str = "") -> Figure:
     """``J^-_N`` of the feasible sequence (3.7) vs the optimal ``J*_N`` at consecutive steps (Fig. 3-2 style)."""
+    k, feasible, optimal = _series(k=k, feasible=feasible, optimal=optimal)
     fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
     ax.plot(k, feasible, "k-", marker="s", label=r"feasible $\bar J_N$ (3.7)")
     ax.plot(k, optimal, color="tab:blue", marker="o", label=r"optimal $J^*_N$")

@@ -12,7 +12,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
-from ._style import LINESTYLES, _stem, _style
+from .._validation import as_vector, int_in_range
+from ._style import LINESTYLES, _runs, _stem, _style
 
 if TYPE_CHECKING:  # results come from the loop; plotting only reads them
     from ..simulate.result import ClosedLoopResult
@@ -84,9 +85,9 @@ def plot_error_threshold(result: ClosedLoopResult, *, title: str = "", threshold
 def plot_trigger_comparison(results: Sequence[ClosedLoopResult], *, labels: Sequence[str] | None = None,
                             title: str = "", norm_label: str = r"$\|x(k)\|$") -> Figure:
     """``||x(k)||`` and triggering instants of several schemes on one example."""
+    results, labels = _runs(results, labels, optional=True)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True, height_ratios=[3, 1.2],
                                  layout="constrained")
-    labels = labels or [r.rule for r in results]
     for i, (r, lab) in enumerate(zip(results, labels)):
         st = _style(r.rule)
         a1.plot(np.arange(r.x.shape[0]), np.linalg.norm(r.x, axis=1), color=st["color"],
@@ -106,6 +107,7 @@ def plot_trigger_comparison(results: Sequence[ClosedLoopResult], *, labels: Sequ
 
 def plot_trigger_instants(results: Sequence[ClosedLoopResult], labels: Sequence[str], *, title: str = "") -> Figure:
     """Triggering instants as 0/1 stems, one axis per run (Figs 3-4, 3-6(b) style)."""
+    results, labels = _runs(results, labels)
     fig, axes = plt.subplots(len(results), 1, figsize=(7, 1.6 * len(results) + 0.6), sharex=True,
                              layout="constrained", squeeze=False)
     for ax, r, lab in zip(axes[:, 0], results, labels):
@@ -124,8 +126,8 @@ def plot_prediction_vs_actual(result: ClosedLoopResult, interval: int, *, state_
                               state_label: str = "$x_1$", title: str = "") -> Figure:
     """Predicted ``x^(k|t_i)`` (solid) vs actual ``x(k)`` (dotted) over one triggering interval (Fig. 3-1 style)."""
     ti = result.trigger_instants
-    if not (0 <= interval < len(ti)):
-        raise ValueError(f"interval must index one of the {len(ti)} triggering instants, got {interval}")
+    interval = int_in_range("interval", interval, 0, len(ti) - 1)
+    state_index = int_in_range("state_index", state_index, 0, result.x.shape[1] - 1)
     k0 = ti[interval]
     k1 = ti[interval + 1] if interval + 1 < len(ti) else result.steps
     plan = result.plans[interval]
@@ -145,7 +147,10 @@ def plot_prediction_vs_actual(result: ClosedLoopResult, interval: int, *, state_
 def plot_states(results: Sequence[ClosedLoopResult], labels: Sequence[str], state_labels: Sequence[str], *,
                 dt: float | None = None, title: str = "") -> Figure:
     """Each state against time, one axis per state (Fig. 3-5 style)."""
+    results, labels = _runs(results, labels)
     n = len(state_labels)
+    if not 1 <= n <= results[0].x.shape[1]:
+        raise ValueError(f"state_labels must name 1..{results[0].x.shape[1]} states, got {n}")
     fig, axes = plt.subplots(n, 1, figsize=(7, 1.8 * n + 0.5), sharex=True, layout="constrained", squeeze=False)
     for idx, (r, lab) in enumerate(zip(results, labels)):
         t = np.arange(r.x.shape[0]) * (dt or 1.0)
@@ -163,6 +168,7 @@ def plot_states(results: Sequence[ClosedLoopResult], labels: Sequence[str], stat
 def plot_path(results: Sequence[ClosedLoopResult], labels: Sequence[str], *, xlabel: str = r"$\chi$ [m]",
               ylabel: str = "$y$ [m]", title: str = "") -> Figure:
     """Planar path ``(x_1, x_2)`` of several runs with their triggering points marked (Fig. 3-6(a) style)."""
+    results, labels = _runs(results, labels)
     fig, ax = plt.subplots(figsize=(6, 4.5), layout="constrained")
     for idx, (r, lab) in enumerate(zip(results, labels)):
         st = _style(r.rule)
@@ -181,9 +187,12 @@ def plot_path(results: Sequence[ClosedLoopResult], labels: Sequence[str], *, xla
 def plot_distance(results: Sequence[ClosedLoopResult], labels: Sequence[str], *, target=None,
                   title: str = "", time_unit: str = "steps", colors: Sequence[str] | None = None) -> Figure:
     """``||x(k) - x_d||`` of several runs (Fig. 3-3 style), log scale."""
+    results, labels = _runs(results, labels)
+    if colors is not None and len(colors) != len(results):
+        raise ValueError(f"colors must have one entry per run: {len(results)} runs, {len(colors)} colors")
+    xd = np.zeros(results[0].x.shape[1]) if target is None else as_vector("target", target, results[0].x.shape[1])
     fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")
     for i, (r, lab) in enumerate(zip(results, labels)):
-        xd = np.zeros(r.x.shape[1]) if target is None else np.asarray(target, float)
         ax.semilogy(np.arange(r.x.shape[0]), np.linalg.norm(r.x - xd, axis=1), label=lab,
                     color=None if colors is None else colors[i])
     ax.set_xlabel(f"time step $k$ [{time_unit}]")

@@ -1,14 +1,16 @@
-"""Results of the closed loop: frozen, with ``.plot()`` delegating to :mod:`etmpc.plotting`.
+"""Results of the closed loops: frozen, with a time axis ``t`` and ``.plot()`` delegating
+to :mod:`etmpc.plotting`; and the error a loop raises when its state becomes non-finite.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from .._validation import as_matrix, check_callable, nonnegative_int
 from ..control.base import Controller
+from ..triggering.base import TriggerRule, as_rule
 
 __all__ = ["Agent", "ClosedLoopResult", "DecentralizedResult"]
 
@@ -17,10 +19,16 @@ __all__ = ["Agent", "ClosedLoopResult", "DecentralizedResult"]
 class ClosedLoopResult:
     """A closed-loop run.
 
+    Row ``k`` of the per-step arrays belongs to the sample ``t[k]``: the input
+    ``u[k]`` and disturbance ``w[k]`` are held on ``[t[k], t[k+1])``. In the
+    discrete loop ``t[k] = k dt``; in the sample-and-hold loop
+    (:func:`etmpc.simulate.simulate_continuous`) the samples are the grid points
+    and the event times, so ``t`` need not be uniform.
+
     Attributes
     ----------
     x : (T+1, n) ndarray
-        States ``x(0..T)``.
+        States ``x(0..T)`` (at the times ``t``).
     u : (T, m) ndarray
         Applied inputs.
     w : (T, n) ndarray
@@ -49,6 +57,13 @@ class ClosedLoopResult:
         :attr:`trigger_instants`): the predicted sequences of Figs 1-4 and 3-1.
     evaluation_times : tuple of float
         Wall-clock seconds of each controller evaluation (information only).
+    t : (T+1,) ndarray
+        Times of the samples; ``k * dt`` if not given.
+    dt : float
+        The sampling period (the grid period ``beta`` of a continuous run).
+    statuses : tuple of (str or None)
+        The solver status of each evaluation (``plan.status``; ``None`` for a
+        controller that reports none), aligned with :attr:`plans`.
     """
 
     x: np.ndarray
@@ -63,10 +78,24 @@ class ClosedLoopResult:
     rule: str
     plans: tuple = ()
     evaluation_times: tuple = ()
+    t: np.ndarray | None = None
+    dt: float = 1.0
+    statuses: tuple = ()
+
+    def __post_init__(self) -> None:
+        t = np.arange(self.x.shape[0]) * float(self.dt) if self.t is None else np.asarray(self.t, dtype=float)
+        if t.shape != (self.x.shape[0],):
+            raise ValueError(f"t must have shape ({self.x.shape[0]},), one time per state, got {t.shape}")
+        object.__setattr__(self, "t", t)
 
     @property
     def steps(self) -> int:
         return self.u.shape[0]
+
+    @property
+    def trigger_times(self) -> np.ndarray:
+        """Times ``t_0, t_1, ...`` at which the controller was evaluated."""
+        return self.t[self.trigger_instants]
 
     @property
     def trigger_instants(self) -> np.ndarray:
@@ -104,8 +133,8 @@ class ClosedLoopResult:
 
     def stage_cost(self, Q, R) -> float:
         """``sum_k x(k)'Q x(k) + u(k)'R u(k)`` over the run (``k = 0..T-1``)."""
-        Q = np.asarray(Q, float)
-        R = np.asarray(R, float)
+        Q = as_matrix("Q", Q, (self.x.shape[1], self.x.shape[1]))
+        R = as_matrix("R", R, (self.u.shape[1], self.u.shape[1]))
         xs = self.x[:-1]
         return float(np.einsum("ki,ij,kj->", xs, Q, xs) + np.einsum("ki,ij,kj->", self.u, R, self.u))
 
@@ -129,11 +158,22 @@ class Agent:
         The agent's own rule, checked on its own error ``e_s`` (3.34).
     states : tuple of int
         Indices of the overall state that form ``x_s``.
+
+    All three are checked at construction (``TypeError`` for a non-callable
+    controller or a rule outside :class:`~etmpc.triggering.TriggerRule`).
     """
 
     controller: Controller
-    rule: Any
+    rule: TriggerRule
     states: tuple
+
+    def __post_init__(self) -> None:
+        check_callable("controller", self.controller)
+        as_rule(self.rule)
+        states = tuple(nonnegative_int(f"states[{i}]", s) for i, s in enumerate(self.states))
+        if not states:
+            raise ValueError("states must name at least one index of the overall state")
+        object.__setattr__(self, "states", states)
 
 
 @dataclass(frozen=True)
@@ -141,13 +181,20 @@ class DecentralizedResult:
     """A decentralized run: the overall state and one :class:`ClosedLoopResult` per agent.
 
     Each agent's result holds its own sub-state ``x_s``, inputs ``u_s``,
-    errors, thresholds and triggering instants.
+    errors, thresholds and triggering instants. ``t`` and ``dt`` as in
+    :class:`ClosedLoopResult`.
     """
 
     x: np.ndarray
     u: np.ndarray
     w: np.ndarray
     agents: tuple
+    t: np.ndarray | None = None
+    dt: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.t is None:
+            object.__setattr__(self, "t", np.arange(self.x.shape[0]) * float(self.dt))
 
     @property
     def n_evaluations(self) -> int:

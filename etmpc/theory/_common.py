@@ -6,12 +6,15 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-import numpy as np
+from .._validation import nonnegative_int, positive_scalar
 
 __all__ = []
 
 
 Form = Literal["printed", "corrected"]
+
+FORMS = ("printed", "corrected")
+"""The values of every ``form=`` argument (checked with :func:`etmpc._validation.check_choice`)."""
 
 
 def _geom(L: float, j: int) -> float:
@@ -19,21 +22,8 @@ def _geom(L: float, j: int) -> float:
 
     Computed as ``expm1(j log L) / (L - 1)`` so that ``L`` near 1 loses no accuracy.
     """
-    if j < 0:
-        raise ValueError(f"j must be >= 0, got {j}")
-    if L <= 0:
-        raise ValueError(f"need L > 0, got {L}")
+    j = nonnegative_int("j", j)
+    L = positive_scalar("L", L)
     if L == 1.0:
         return float(j)
     return float(math.expm1(j * math.log(L)) / (L - 1))
-
-
-def _check_form(form: str) -> None:
-    if form not in ("printed", "corrected"):
-        raise ValueError(f"form must be 'printed' or 'corrected', got {form!r}")
-
-
-def _check_lipschitz(**constants: float) -> None:
-    for name, value in constants.items():
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a positive finite Lipschitz constant, got {value!r}")

@@ -24,8 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_matrix, check_psd, check_sigma, lti_matrices
-from ._common import Form, _check_form
+from .._validation import (as_vector, check_choice, check_instance, check_psd, check_sigma, lti_matrices,
+                           nonnegative_int, positive_int, positive_scalar, square_matrix)
+from ..linalg import relative_residual
+from ._common import FORMS, Form
 
 __all__ = [
     "ISSGains",
@@ -38,11 +40,6 @@ __all__ = [
     "self_trigger_matrix",
     "state_closed_form",
 ]
-
-
-def _check_mu(mu: float) -> None:
-    if not (np.isfinite(mu) and mu > 0):
-        raise ValueError(f"mu must be a positive finite number, got {mu!r}")
 
 
 @dataclass(frozen=True)
@@ -101,13 +98,13 @@ def lti_iss_gains(A, B, K, P, Q, *, norm=2) -> ISSGains:
     """
     A, B, K = lti_matrices(A, B, K)
     n = A.shape[0]
-    P = as_matrix("P", P, (n, n))
-    Q = as_matrix("Q", Q, (n, n))
+    P = square_matrix("P", P, n)
+    Q = square_matrix("Q", Q, n)
     check_psd("Q", Q, definite=True)
+    check_choice("norm", norm, (2, "fro", 1, np.inf))
     Acl = A + B @ K
     APA = Acl.T @ P @ Acl
-    scale = max(np.linalg.norm(APA), np.linalg.norm(P), np.linalg.norm(Q))
-    res = np.linalg.norm(APA - P + Q) / scale
+    res = relative_residual(APA - P + Q, APA, P, Q)
     if res > 1e-8:
         raise ValueError(f"P does not solve (2.14) (A+BK)'P(A+BK) - P = -Q for this Q: residual {res:.2e}")
     lam = float(np.linalg.eigvalsh(Q).min())
@@ -141,8 +138,23 @@ def event_threshold(gains: ISSGains, sigma: float, form: Form = "corrected") -> 
     Notes
     -----
     Thesis (2.8), (2.10), (2.16).
+
+    Examples
+    --------
+    The scalar loop ``x+ = 1.1 x - 0.9 (x + e)`` with the Lyapunov ``q = 1``
+    (``P = 1 / (1 - 0.2^2)``): ``mu^-2 = 4 M^2 / sigma + 2 N / sigma`` with
+    ``M = 0.2 P 0.9``, ``N = 0.81 P``.
+
+    >>> P = 1 / (1 - 0.2 ** 2)
+    >>> gains = lti_iss_gains([[1.1]], [[1.0]], [[-0.9]], [[P]], [[1.0]])
+    >>> mu = event_threshold(gains, 0.5)
+    >>> round(mu, 6), round((4 * (0.18 * P) ** 2 / 0.5 + 2 * 0.81 * P / 0.5) ** -0.5, 6)
+    (0.522976, 0.522976)
+    >>> bool(abs(event_threshold(gains, 0.5, "printed") - mu ** 2) < 1e-15)
+    True
     """
-    _check_form(form)
+    check_choice("form", form, FORMS)
+    check_instance("gains", gains, ISSGains)
     s = check_sigma(sigma)
     lam, M, N = gains.lambda_min_Q, gains.cross_norm, gains.quad_norm
     X = 4 * M**2 / (s * lam**2) + 2 * N / (s * lam)
@@ -157,10 +169,10 @@ def state_closed_form(A, B, K, x_i, k: int) -> np.ndarray:
     .. math:: x(k) = A^k x(k_i) + \\sum_{j=0}^{k-1} A^{k-1-j} c_1, \\quad c_1 = BKx(k_i)
     """
     A, B, K = lti_matrices(A, B, K)
-    x_i = np.asarray(x_i, dtype=float).reshape(-1)
+    x_i = as_vector("x_i", x_i, A.shape[0])
     c1 = B @ K @ x_i
     x = x_i.copy()
-    for _ in range(k):
+    for _ in range(nonnegative_int("k", k)):
         x = A @ x + c1
     return x
 
@@ -177,16 +189,16 @@ def error_closed_form(A, B, K, x_i, k: int, form: Form = "corrected") -> np.ndar
 
     so ``e(k) = sum_{j<k} A^{k-1-j} c_2`` with ``c_2 = (I - A - BK) x(k_i)``.
     """
-    _check_form(form)
+    check_choice("form", form, FORMS)
     A, B, K = lti_matrices(A, B, K)
     n = A.shape[0]
-    x_i = np.asarray(x_i, dtype=float).reshape(-1)
+    x_i = as_vector("x_i", x_i, n)
     if form == "printed":
         F, c2 = A + B @ K, (np.eye(n) - A - 2 * B @ K) @ x_i
     else:
         F, c2 = A, (np.eye(n) - A - B @ K) @ x_i
     e = np.zeros(n)
-    for _ in range(k):
+    for _ in range(nonnegative_int("k", k)):
         e = F @ e + c2
     return e
 
@@ -206,9 +218,9 @@ def k_star(A, B, K, x_i, mu: float, *, k_max: int = 1000, form: Form = "correcte
     int or None
         ``None`` if no violation occurs within ``k_max`` steps.
     """
-    _check_mu(mu)
+    mu = positive_scalar("mu", mu)
     A, B, K = lti_matrices(A, B, K)
-    for k in range(1, k_max + 1):
+    for k in range(1, positive_int("k_max", k_max) + 1):
         e = error_closed_form(A, B, K, x_i, k, form)
         x = state_closed_form(A, B, K, x_i, k)
         if np.linalg.norm(e) > mu * np.linalg.norm(x):
@@ -242,14 +254,14 @@ def k_double_star(C, x_i, mu: float, *, k_max: int = 1000) -> int | None:
     Returns ``None`` if no violation within ``k_max`` steps. Strict comparison,
     as in :func:`k_star` ((2.24) prints ``>=``).
     """
-    _check_mu(mu)
-    C = as_matrix("C", C)
-    x_i = np.asarray(x_i, dtype=float).reshape(-1)
+    mu = positive_scalar("mu", mu)
+    x_i = as_vector("x_i", x_i)
     n = x_i.size
+    C = square_matrix("C", C)
     if C.shape != (2 * n, 2 * n):
         raise ValueError(f"C must have shape {(2 * n, 2 * n)} for a state of size {n}, got {C.shape}")
     y = np.concatenate([x_i, np.zeros(n)])
-    for k in range(1, k_max + 1):
+    for k in range(1, positive_int("k_max", k_max) + 1):
         y = C @ y
         if y @ y > (1 + mu**2) * (y[:n] @ y[:n]):
             return k

@@ -22,8 +22,9 @@ from typing import Literal
 
 import numpy as np
 
-from .._validation import as_matrix, check_psd, check_sigma, lti_matrices
-from ._common import Form, _check_form, _geom
+from .._validation import (check_choice, check_instance, check_psd, check_sigma, lti_matrices, nonnegative_int,
+                           positive_int, positive_scalar, square_matrix)
+from ._common import FORMS, Form, _geom
 
 __all__ = [
     "Assumption1Constants",
@@ -77,8 +78,7 @@ def assumption1_lti(A, B, K, P) -> Assumption1Constants:
         If ``P`` is not positive definite or the contraction factor is not < 1.
     """
     A, B, K = lti_matrices(A, B, K)
-    n = A.shape[0]
-    P = as_matrix("P", P, (n, n))
+    P = square_matrix("P", P, A.shape[0])
     check_psd("P", P, definite=True)
     w, V = np.linalg.eigh(P)
     Ph = V @ np.diag(np.sqrt(w)) @ V.T
@@ -110,12 +110,9 @@ def error_bound(L: float, k: int, form: Form = "corrected") -> float:
     (the printed derivation uses ``||e(k+1)|| <= ||x(k+1)||``, which does not hold
     in general). At ``2L = 1`` the limit ``k(1+L)`` is used.
     """
-    _check_form(form)
-    if L <= 0:
-        raise ValueError(f"L must be positive, got {L!r}")
-    if k < 0:
-        raise ValueError(f"k must be >= 0, got {k!r}")
-    geom = _geom(2 * L, k)
+    check_choice("form", form, FORMS)
+    L = positive_scalar("L", L)
+    geom = _geom(2 * L, nonnegative_int("k", k))
     return float(geom / 2 if form == "printed" else (1 + L) * geom)
 
 
@@ -134,7 +131,9 @@ def lyapunov_bound(c: Assumption1Constants, k: int, form: Form = "corrected") ->
     with ``b`` of :func:`error_bound` (corrected). The printed form drops the
     homogeneous term ``(1-a)^k``, so at ``k = 0`` it claims ``W(x(k_i)) <= 0``.
     """
-    _check_form(form)
+    check_choice("form", form, FORMS)
+    check_instance("c", c, Assumption1Constants)
+    k = nonnegative_int("k", k)
     a, g, L1, L = c.a, c.gamma, c.L1, c.L
     if form == "printed":
         if a >= 1:
@@ -159,12 +158,22 @@ def k_triple_star(c: Assumption1Constants, xi: float, *, k_max: int = 1000,
     the one that makes ``k*** > 1`` a sufficient condition for a non-trivial
     inter-event time, as the text states.
     """
-    if xi <= 0:
-        raise ValueError(f"xi must be positive (the line (2.32) must decrease), got {xi!r}")
-    for k in range(1, k_max + 1):
+    xi = positive_scalar("xi", xi)  # the line (2.32) must decrease
+    for k in range(1, positive_int("k_max", k_max) + 1):
         if lyapunov_bound(c, k, form) >= 1 - xi * k:
             return k
     return None
+
+
+def _theta_constants(C_q, L_tilde, C_A, C_B, eps) -> tuple[float, ...]:
+    """``C_q, L~, C_A, C_B, eps`` as positive floats, and the margin ``C_q - eps L~ C_A > 0`` of (2.38)."""
+    C_q, L_tilde, C_A, C_B, eps = (positive_scalar(nm, v) for nm, v in
+                                   (("C_q", C_q), ("L_tilde", L_tilde), ("C_A", C_A), ("C_B", C_B), ("eps", eps)))
+    margin = C_q - eps * L_tilde * C_A
+    if margin <= 0:
+        raise ValueError(f"need the margin C_q - eps L~ C_A > 0 of (2.38); got eps={eps}, margin={margin:.4g}: "
+                         f"take eps < C_q / (L~ C_A) = {C_q / (L_tilde * C_A):.4g}")
+    return C_q, L_tilde, C_A, C_B, eps, margin
 
 
 def theta_printed(C_q: float, L_tilde: float, C_A: float, C_B: float, eps: float, sigma: float) -> float:
@@ -185,9 +194,7 @@ def theta_printed(C_q: float, L_tilde: float, C_A: float, C_B: float, eps: float
     so that both can be shown.
     """
     s = check_sigma(sigma)
-    margin = C_q - eps * L_tilde * C_A
-    if eps <= 0 or margin <= 0:
-        raise ValueError(f"need eps > 0 and C_q - eps L~ C_A > 0; got eps={eps}, margin={margin:.4g}")
+    C_q, L_tilde, C_A, C_B, eps, margin = _theta_constants(C_q, L_tilde, C_A, C_B, eps)
     return float((1 + 1 / eps) * L_tilde * C_A * C_B / (s * margin))
 
 
@@ -205,15 +212,11 @@ def theta_rederived(C_q: float, L_tilde: float, C_A: float, C_B: float, eps: flo
         and Young's inequality.
     """
     s = check_sigma(sigma)
-    margin = C_q - eps * L_tilde * C_A
-    if eps <= 0 or margin <= 0:
-        raise ValueError(f"need eps > 0 and C_q - eps L~ C_A > 0; got eps={eps}, margin={margin:.4g}")
-    if gain == "thesis":
+    C_q, L_tilde, C_A, C_B, eps, margin = _theta_constants(C_q, L_tilde, C_A, C_B, eps)
+    if check_choice("gain", gain, ("thesis", "tight")) == "thesis":
         g = (1 + 1 / eps) * L_tilde * C_A * C_B
-    elif gain == "tight":
-        g = L_tilde * C_B * (C_A / (4 * eps) + 0.5)
     else:
-        raise ValueError(f"gain must be 'thesis' or 'tight', got {gain!r}")
+        g = L_tilde * C_B * (C_A / (4 * eps) + 0.5)
     return float(s * margin / g)
 
 
@@ -232,9 +235,10 @@ def maximize_theta(C_q: float, L_tilde: float, C_A: float, C_B: float, sigma: fl
     from scipy.optimize import minimize_scalar
 
     check_sigma(sigma)
+    check_choice("gain", gain, ("thesis", "tight"))
+    C_q, L_tilde, C_A, C_B = (positive_scalar(nm, v) for nm, v in
+                              (("C_q", C_q), ("L_tilde", L_tilde), ("C_A", C_A), ("C_B", C_B)))
     upper = C_q / (L_tilde * C_A)
-    if not upper > 0:
-        raise ValueError(f"need C_q > 0, L~ > 0, C_A > 0; got {C_q}, {L_tilde}, {C_A}")
     res = minimize_scalar(lambda t: -theta_rederived(C_q, L_tilde, C_A, C_B, upper / (1 + np.exp(-t)), sigma, gain),
                           bounds=(-30, 30), method="bounded", options={"xatol": 1e-10})
     eps = float(upper / (1 + np.exp(-res.x)))

@@ -24,17 +24,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_matrix, nonnegative_int, positive_int
+from .._validation import (as_matrix, check_choice, check_instance, int_in_range, nonnegative_int, positive_int,
+                           positive_scalar, scalar_in)
 from ..models.pwa import PWASystem
-from ._common import Form, _check_form, _check_lipschitz, _geom
+from ._common import FORMS, Form, _geom
 
 __all__ = [
+    "cost_norm_order",
     "L_Z",
     "L_Z_sequence",
     "PWATriggerConstants",
     "ball_radii",
     "disturbance_bound_312",
+    "disturbance_bounds_312",
     "feasibility_error_bound",
+    "feasibility_error_bounds",
     "prediction_error_bound",
     "pwa_trigger_constants",
     "tightening_radii",
@@ -42,26 +46,66 @@ __all__ = [
 
 
 def prediction_error_bound(L_f: float, j: int, gamma: float) -> float:
-    """Lemma 1 ([MAC02]): ``||x^(k+j|k) - x_{k+j}|| <= (L_f^j - 1)/(L_f - 1) gamma``.
+    r"""Lemma 1 ([MAC02]): ``||x^(k+j|k) - x_{k+j}|| <= (L_f^j - 1)/(L_f - 1) gamma``.
 
-    The radius of ``B_j`` in the tightening ``X_j = X ~ B_j`` (Section 3.3.1).
+    .. math:: \|\hat x(k+j \mid k) - x_{k+j}\| \le \frac{L_f^j - 1}{L_f - 1}\,\gamma
+
+    The radius of ``B_j`` in the tightening ``X_j = X ~ B_j`` (Section 3.3.1),
+    for a disturbance ``||w|| <= gamma`` and a model with Lipschitz constant ``L_f``.
+
+    Parameters
+    ----------
+    L_f : float
+        > 0 (``L_f = 1`` gives the limit ``j gamma``).
+    j : int
+        >= 0 steps of open-loop prediction.
+    gamma : float
+        >= 0.
+
+    Examples
+    --------
+    >>> round(prediction_error_bound(2.0, 3, 0.1), 12)      # (1 + 2 + 4) * 0.1
+    0.7
+    >>> round(prediction_error_bound(1.0, 3, 0.1), 12)      # the limit L_f -> 1: j * gamma
+    0.3
     """
-    if L_f <= 0 or gamma < 0:
-        raise ValueError(f"need L_f > 0 and gamma >= 0, got {L_f}, {gamma}")
-    return _geom(L_f, j) * gamma
+    L_f = positive_scalar("L_f", L_f)
+    gamma = positive_scalar("gamma", gamma, allow_zero=True)
+    return _geom(L_f, nonnegative_int("j", j)) * gamma
 
 
 def feasibility_error_bound(alpha: float, alpha_v: float, L_V: float, L_f: float, N: int, m: int) -> float:
     """(3.11): the error ``e(k+m|k-1)`` that keeps the shifted sequence (3.7) feasible.
 
     .. math:: e(k+m\\mid k-1) \\le \\frac{\\alpha - \\alpha_v}{L_V L_f^{(N-1)-m}}
+
+    Parameters
+    ----------
+    alpha, alpha_v : float
+        Levels of ``X_f^n`` and ``X_f`` with ``alpha >= alpha_v >= 0`` (Assumption 5).
+    L_V, L_f : float
+        Lipschitz constants (> 0) of the terminal cost on ``X_f^n`` and of the model.
+    N : int
+        Horizon (>= 1).
+    m : int
+        ``0 <= m <= N - 1``.
+
+    Examples
+    --------
+    >>> feasibility_error_bound(3.0, 1.0, 2.0, 1.5, N=3, m=1)   # (3 - 1) / (2 * 1.5)
+    0.6666666666666666
     """
-    if not (0 <= m <= N - 1):
-        raise ValueError(f"m must lie in 0..N-1 = 0..{N - 1}, got {m}")
-    _check_lipschitz(L_V=L_V, L_f=L_f)
-    if alpha < alpha_v:
-        raise ValueError(f"Assumption 5 needs alpha >= alpha_v, got {alpha} < {alpha_v}")
+    m, L_V, L_f = _lemma3_args(N, m, L_V, L_f)
+    alpha_v = positive_scalar("alpha_v", alpha_v, allow_zero=True)
+    alpha = scalar_in("alpha", alpha, alpha_v, why=" (Assumption 5 needs alpha >= alpha_v)")
     return float((alpha - alpha_v) / (L_V * L_f ** ((N - 1) - m)))
+
+
+def _lemma3_args(N, m, L_V, L_f) -> tuple[int, float, float]:
+    """``m`` in ``0..N-1`` and the Lipschitz constants ``L_V, L_f > 0`` of (3.11) and (3.15)."""
+    N = positive_int("N", N)
+    m = int_in_range("m", m, 0, N - 1, what="0..N-1")
+    return m, positive_scalar("L_V", L_V), positive_scalar("L_f", L_f)
 
 
 def L_Z(L_V: float, L_f: float, L_c: float, N: int, m: int, form: Form = "corrected") -> float:
@@ -73,15 +117,31 @@ def L_Z(L_V: float, L_f: float, L_c: float, N: int, m: int, form: Form = "correc
     ``L_j^{linear}`` of (3.43). (3.36) prints the decentralized ``L_{Z_{s,j}}``
     without the ``-1`` in the numerator, which is inconsistent with (3.15); this
     function is used for both; ``form="printed"`` returns the (3.36) expression.
+
+    Parameters
+    ----------
+    L_V, L_f : float
+        Lipschitz constants (> 0) of the terminal cost and of the model.
+    L_c : float
+        Lipschitz constant (>= 0) of the stage cost.
+    N, m : int
+        Horizon and ``0 <= m <= N - 1``.
+    form : {"corrected", "printed"}
+
+    Examples
+    --------
+    >>> L_Z(2.0, 1.5, 3.0, N=4, m=1)           # 2 * 1.5**2 + 3 * (1.5**2 - 1) / 0.5
+    12.0
+    >>> L_Z(2.0, 1.5, 3.0, N=4, m=1, form="printed")   # (3.36): no -1
+    18.0
     """
-    if not (0 <= m <= N - 1):
-        raise ValueError(f"m must lie in 0..N-1 = 0..{N - 1}, got {m}")
-    _check_lipschitz(L_V=L_V, L_f=L_f)
-    if not L_c >= 0:
-        raise ValueError(f"L_c must be >= 0, got {L_c!r}")
-    _check_form(form)
+    m, L_V, L_f = _lemma3_args(N, m, L_V, L_f)
+    L_c = positive_scalar("L_c", L_c, allow_zero=True)
+    check_choice("form", form, FORMS)
     p = (N - 1) - m
     if form == "printed":
+        if L_f == 1.0:
+            raise ValueError("(3.36) as printed divides by L_f - 1; it is undefined for L_f = 1")
         return float(L_V * L_f**p + L_c * L_f**p / (L_f - 1))
     return float(L_V * L_f**p + L_c * _geom(L_f, p))
 
@@ -122,10 +182,12 @@ def tightening_radii(gamma: float, eta: float, N: int) -> np.ndarray:
     Shape ``(N-1,)`` (empty for ``N = 1``), as :class:`PWAMPC`'s ``tightening`` wants.
     """
     N = positive_int("N", N)
+    positive_scalar("gamma", gamma, allow_zero=True)
     return ball_radii(eta, gamma, N - 1)
 
 
-def _norm_p(norm) -> float:
+def cost_norm_order(norm) -> float:
+    """The cost norm ``p`` of Section 3.5 (``1`` or ``inf``) from ``1``, ``"1"``, ``np.inf`` or ``"inf"``."""
     if norm in (1, "1"):
         return 1.0
     if norm in (np.inf, "inf", "Inf"):
@@ -213,10 +275,9 @@ def pwa_trigger_constants(system: PWASystem, Q, P, N: int, norm=1) -> PWATrigger
     same mode at every step; the tightening ``X_i = union_j (Omega_j ~ B_i)`` is
     what keeps them so.
     """
-    if not isinstance(system, PWASystem):
-        raise TypeError(f"system must be a PWASystem, got {type(system).__name__}")
+    check_instance("system", system, PWASystem)
     n = system.n
-    p = _norm_p(norm)
+    p = cost_norm_order(norm)
     Q = as_matrix("Q", Q, (None, n))
     P = as_matrix("P", P, (None, n))
     N = positive_int("N", N)
@@ -229,3 +290,23 @@ def pwa_trigger_constants(system: PWASystem, Q, P, N: int, norm=1) -> PWATrigger
     q = float(sv.min() / math.sqrt(Q.shape[0])) if p == np.inf else float(sv.min())
     L = np.array([L_Z(xi, eta, Qn, int(N), j) for j in range(int(N))])
     return PWATriggerConstants(eta=eta, xi=xi, Q_norm=Qn, q=q, L_linear=L, norm=p, N=int(N))
+
+
+def feasibility_error_bounds(alpha: float, alpha_v: float, L_V: float, L_f: float, N: int) -> tuple[float, ...]:
+    """The bounds (3.11) for ``m = 0..N-1`` (:func:`feasibility_error_bound` for each ``m``).
+
+    The sequence :class:`etmpc.triggering.CostDecreaseTrigger` takes as ``feasibility``.
+
+    Examples
+    --------
+    >>> feasibility_error_bounds(2.0, 1.0, 1.0, 2.0, 3)
+    (0.25, 0.5, 1.0)
+    """
+    N = positive_int("N", N)
+    return tuple(feasibility_error_bound(alpha, alpha_v, L_V, L_f, N, m) for m in range(N))
+
+
+def disturbance_bounds_312(alpha: float, alpha_v: float, L_V: float, L_f: float, N: int) -> tuple[float, ...]:
+    """The disturbance bounds (3.12) for ``m = 0..N-1`` (:func:`disturbance_bound_312` for each ``m``)."""
+    N = positive_int("N", N)
+    return tuple(disturbance_bound_312(alpha, alpha_v, L_V, L_f, N, m) for m in range(N))

@@ -1,15 +1,38 @@
 """Triggering rules: when to recompute the control law.
 
-A rule has two methods, used by :func:`etmpc.simulate.simulate`:
+Every rule follows the :class:`~etmpc.triggering.base.TriggerRule` protocol
+(beside :class:`~etmpc.control.Controller`), the only way the loops of
+:mod:`etmpc.simulate` know a rule:
 
 ``update(x_i, plan) -> state``
-    called at every triggering instant ``k_i`` with the measured state and the
-    controller's new :class:`~etmpc.control.Plan`; returns the rule's state for
-    the interval that starts.
-``check(state, j, x, e) -> (violated, threshold)``
-    called at each later step ``k = k_i + j`` (``j >= 1``) with the measured
-    state ``x(k)`` and the error ``e(k)``; ``violated`` triggers a new
-    evaluation at ``k``. ``threshold`` is logged (``nan`` if the rule has none).
+    called at every triggering instant ``t_i`` (step ``k_i``) with the measured
+    state and the controller's new :class:`~etmpc.control.Plan`; returns the
+    rule's state for the interval that starts.
+``check(state, j, x, e, tau) -> (violated, threshold)``
+    called after the instant with the measured state ``x`` and the error ``e``
+    against the plan's reference; ``j >= 1`` is the step since the instant and
+    ``tau = t - t_i`` the elapsed time (``tau = j dt`` in the discrete loop of
+    :func:`~etmpc.simulate.simulate`; continuous in the sample-and-hold loop of
+    :func:`~etmpc.simulate.simulate_continuous`, where ``j`` counts periods
+    ``beta``). ``violated`` triggers a new evaluation at that time.
+    ``threshold`` is logged (``nan`` if the rule has none).
+
+A rule also has a ``name`` (the loops fall back to the class name). The rules
+here are frozen dataclasses whose constants are validated at construction
+(``TypeError`` for a wrong kind, ``ValueError`` for a wrong value, naming the
+argument); :func:`~etmpc.triggering.base.as_rule` checks an object against the
+protocol.
+
+=========================  ==========================  ======================
+rule                       thesis                      uses
+=========================  ==========================  ======================
+``PeriodicTrigger``        Algorithm 1                 ``j``
+``RelativeErrorTrigger``   (2.16), (2.39)              ``x``, ``e``
+``LyapunovLineTrigger``    (2.32)                      ``j``, ``x``
+``SelfTrigger``            (2.24), Sections 2.3.2, 7   ``j`` (state from ``x_i``)
+``CostDecreaseTrigger``    (3.29a)-(3.29b), (3.11),    ``j``, ``e`` (``x``)
+                           (3.36), (3.43)
+=========================  ==========================  ======================
 """
 
 from . import periodic

@@ -9,7 +9,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .._validation import check_sigma
+from .._validation import as_vector, check_callable, check_choice, check_sigma
 from ..theory.ch03 import PWATriggerConstants
 
 __all__ = ["CostDecreaseTrigger", "pwa_trigger"]
@@ -37,6 +37,15 @@ class CostDecreaseTrigger:
     gains the term ``l = m`` from ``m - 1`` to ``m``); with ``sigma < 1`` that is
     sufficient for the bound (3.15) itself to decrease. (3.29b) as printed uses
     ``l* = m - 1`` (``form="printed"``).
+
+    ``check`` keeps ``e_{j-1}`` (and, with ``states="measured"``, the measured
+    norms) in the interval's ``state``: it is called once per ``j``, in order, as
+    the loops of :mod:`etmpc.simulate` do. ``tau`` is not used: the rule is in steps.
+
+    Every constant is checked at construction: ``L_Z`` finite and positive,
+    ``feasibility`` finite and ``>= 0`` (a NaN would make a comparison always
+    False and the rule silently never fire), ``sigma`` a real number in (0, 1),
+    ``stage_lower`` callable.
 
     Parameters
     ----------
@@ -66,17 +75,20 @@ class CostDecreaseTrigger:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sigma", check_sigma(self.sigma))
-        object.__setattr__(self, "L_Z", tuple(float(v) for v in self.L_Z))
-        if not self.L_Z or any(v <= 0 for v in self.L_Z):
-            raise ValueError("L_Z must be a non-empty sequence of positive constants (m = 0..N-1)")
+        L_Z = _constants("L_Z", self.L_Z, "the L_{Z_m} of (3.29), m = 0..N-1 (etmpc.theory.L_Z)")
+        if np.any(L_Z <= 0):
+            raise ValueError(f"L_Z must be positive (Lipschitz constants of (3.29)), got {L_Z.tolist()}")
+        object.__setattr__(self, "L_Z", tuple(float(v) for v in L_Z))
+        check_callable("stage_lower", self.stage_lower)
         if self.feasibility is not None:
-            object.__setattr__(self, "feasibility", tuple(float(v) for v in self.feasibility))
-            if len(self.feasibility) != len(self.L_Z):
-                raise ValueError(f"feasibility needs {len(self.L_Z)} entries (m = 0..N-1), got {len(self.feasibility)}")
-        if self.form not in ("corrected", "printed"):
-            raise ValueError(f"form must be 'corrected' or 'printed', got {self.form!r}")
-        if self.states not in ("predicted", "measured"):
-            raise ValueError(f"states must be 'predicted' or 'measured', got {self.states!r}")
+            feas = _constants("feasibility", self.feasibility, "the bounds (3.11) for m = 0..N-1")
+            if feas.size != len(self.L_Z):
+                raise ValueError(f"feasibility needs {len(self.L_Z)} entries (m = 0..N-1), got {feas.size}")
+            if np.any(feas < 0):
+                raise ValueError(f"feasibility bounds (3.11) must be >= 0, got {feas.tolist()}")
+            object.__setattr__(self, "feasibility", tuple(float(v) for v in feas))
+        check_choice("form", self.form, ("corrected", "printed"))
+        check_choice("states", self.states, ("predicted", "measured"))
 
     def update(self, x_i: np.ndarray, plan: Any) -> dict:
         # per-interval memory: ||z_l|| (measured states appended as they come, or the
@@ -86,7 +98,7 @@ class CostDecreaseTrigger:
             return {"norms": [float(v) for v in np.linalg.norm(ref, axis=1)], "e_prev": None, "fixed": True}
         return {"norms": [float(np.linalg.norm(x_i))], "e_prev": None, "fixed": False}
 
-    def check(self, state: dict, j: int, x: np.ndarray, e: np.ndarray) -> tuple[bool, float]:
+    def check(self, state: dict, j: int, x: np.ndarray, e: np.ndarray, tau: float) -> tuple[bool, float]:
         m = j - 1
         if m >= len(self.L_Z):
             return True, float("nan")
@@ -106,6 +118,15 @@ class CostDecreaseTrigger:
         if not state["fixed"]:
             norms.append(float(np.linalg.norm(x)))
         return bool(violated), float(threshold)
+
+
+def _constants(name: str, value, what: str) -> np.ndarray:
+    """A non-empty finite 1-D float array of constants (``TypeError``/``ValueError`` naming ``name``)."""
+    if isinstance(value, (str, bytes)) or np.ndim(value) == 0:
+        raise TypeError(f"{name} must be a sequence of numbers, {what}; got {value!r}")
+    if np.ndim(value) != 1:
+        raise ValueError(f"{name} must be one-dimensional, {what}; got shape {np.shape(value)}")
+    return as_vector(name, value)
 
 
 def pwa_trigger(constants: PWATriggerConstants, sigma: float, **kwargs) -> CostDecreaseTrigger:

@@ -8,6 +8,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .._validation import check_callable, positive_scalar
+
 __all__ = ["LyapunovLineTrigger", "RelativeErrorTrigger"]
 
 
@@ -15,32 +17,38 @@ __all__ = ["LyapunovLineTrigger", "RelativeErrorTrigger"]
 class RelativeErrorTrigger:
     """Event-triggered rule (2.16): update when ``||e|| <= mu ||x||`` is violated.
 
+    The rule needs no time: it is checked at every step of the discrete loop and
+    continuously (between the grid points too) in the sample-and-hold loop.
+
     Parameters
     ----------
     mu : float
         Positive constant, e.g. :func:`etmpc.theory.event_threshold`. For the
         squared form (2.39), ``||e||^2 <= Theta ||x||^2``, use
         ``mu = sqrt(Theta)`` (:meth:`from_theta`).
+
+    Examples
+    --------
+    >>> rule = RelativeErrorTrigger(0.5)
+    >>> rule.check(None, 1, np.array([3.0, 4.0]), np.array([2.6, 0.0]), 1.0)
+    (True, 2.5)
     """
 
     mu: float
     name: str = "event-triggered"
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.mu) and self.mu > 0):
-            raise ValueError(f"mu must be a positive finite number, got {self.mu!r}")
+        object.__setattr__(self, "mu", positive_scalar("mu", self.mu))
 
     @classmethod
     def from_theta(cls, theta: float, name: str = "event-triggered") -> "RelativeErrorTrigger":
         """Rule for (2.39): ``||e||^2 <= Theta ||x||^2``."""
-        if not (np.isfinite(theta) and theta > 0):
-            raise ValueError(f"Theta must be a positive finite number, got {theta!r}")
-        return cls(float(np.sqrt(theta)), name)
+        return cls(float(np.sqrt(positive_scalar("Theta", theta))), name)
 
     def update(self, x_i: np.ndarray, plan: Any) -> None:
         return None
 
-    def check(self, state: None, j: int, x: np.ndarray, e: np.ndarray) -> tuple[bool, float]:
+    def check(self, state: None, j: int, x: np.ndarray, e: np.ndarray, tau: float) -> tuple[bool, float]:
         threshold = self.mu * float(np.linalg.norm(x))
         return float(np.linalg.norm(e)) > threshold, threshold
 
@@ -50,6 +58,8 @@ class LyapunovLineTrigger:
     """Rule (2.32): update when ``W(x(k))`` exceeds ``(1 - xi (k - k_i)) W(x(k_i))``.
 
     Strict comparison, as in the other rules: at the origin (``W = 0``) nothing fires.
+    The line is in steps ``j = k - k_i`` (in the sample-and-hold loop, periods
+    ``beta``: the line is then constant over each period).
 
     Parameters
     ----------
@@ -64,12 +74,12 @@ class LyapunovLineTrigger:
     name: str = "event-triggered (2.32)"
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.xi) and self.xi > 0):
-            raise ValueError(f"xi must be positive, got {self.xi!r}")
+        check_callable("W", self.W)
+        object.__setattr__(self, "xi", positive_scalar("xi", self.xi))
 
     def update(self, x_i: np.ndarray, plan: Any) -> float:
         return float(self.W(x_i))
 
-    def check(self, state: float, j: int, x: np.ndarray, e: np.ndarray) -> tuple[bool, float]:
+    def check(self, state: float, j: int, x: np.ndarray, e: np.ndarray, tau: float) -> tuple[bool, float]:
         line = (1 - self.xi * j) * state
         return float(self.W(x)) > line, line

@@ -17,10 +17,19 @@ __all__ = ["PeriodicTrigger"]
 class PeriodicTrigger:
     """Time-triggered rule: a new evaluation every ``period`` steps.
 
+    In the sample-and-hold loop (:func:`etmpc.simulate.simulate_continuous`) a
+    step is one period ``beta``, so ``PeriodicTrigger(p)`` samples every ``p beta``.
+
     Parameters
     ----------
     period : int
         Steps between evaluations (>= 1). ``period=1`` is classic MPC (Algorithm 1).
+
+    Examples
+    --------
+    >>> rule = PeriodicTrigger(3)
+    >>> [rule.check(None, j, None, None, float(j))[0] for j in (1, 2, 3)]
+    [False, False, True]
     """
 
     period: int = 1
@@ -32,5 +41,5 @@ class PeriodicTrigger:
     def update(self, x_i: np.ndarray, plan: Any) -> None:
         return None
 
-    def check(self, state: None, j: int, x: np.ndarray, e: np.ndarray) -> tuple[bool, float]:
+    def check(self, state: None, j: int, x: np.ndarray, e: np.ndarray, tau: float) -> tuple[bool, float]:
         return j >= self.period, float("nan")

@@ -8,6 +8,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .._validation import check_callable, positive_int
 from ..theory.ch02 import k_double_star, self_trigger_matrix
 
 __all__ = ["SelfTrigger", "lti_self_trigger", "self_trigger_margin"]
@@ -20,27 +21,43 @@ class SelfTrigger:
     Parameters
     ----------
     schedule : callable
-        ``schedule(x_i) -> int | None``: steps until the next evaluation
-        (``None``: no violation predicted within the search horizon).
+        ``schedule(x_i) -> int | None``: steps until the next evaluation, an
+        integer >= 1 (``None``: no violation predicted within the search
+        horizon). Anything else (``2.7``, ``"3"``, ``0``) raises at the instant
+        it is returned, naming ``schedule``.
     max_interval : int, optional
         Used when ``schedule`` returns ``None``; if also ``None`` the plan is
         held until it runs out.
+
+    Examples
+    --------
+    >>> rule = SelfTrigger(lambda x_i: 3)
+    >>> state = rule.update(np.zeros(2), None)
+    >>> [rule.check(state, j, None, None, float(j))[0] for j in (1, 2, 3)]
+    [False, False, True]
     """
 
     schedule: Callable[[np.ndarray], int | None]
     max_interval: int | None = None
     name: str = "self-triggered"
 
+    def __post_init__(self) -> None:
+        check_callable("schedule", self.schedule)
+        if self.max_interval is not None:
+            object.__setattr__(self, "max_interval", positive_int("max_interval", self.max_interval))
+
     def update(self, x_i: np.ndarray, plan: Any) -> int | None:
         k_next = self.schedule(np.asarray(x_i, dtype=float))
         if k_next is None:
             return self.max_interval
-        if k_next < 1:
-            raise ValueError(f"schedule returned {k_next!r}; the next instant must be >= 1 step ahead")
-        return int(k_next)
+        try:
+            return positive_int("schedule(x_i)", k_next)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"{exc}: the schedule must return the steps to the next instant, an integer "
+                            ">= 1, or None") from None
 
-    def check(self, state: int | None, j: int, x: np.ndarray, e: np.ndarray) -> tuple[bool, float]:
-        # x and e are deliberately unused: a self-trigger needs no monitoring.
+    def check(self, state: int | None, j: int, x: np.ndarray, e: np.ndarray, tau: float) -> tuple[bool, float]:
+        # x, e and tau are deliberately unused: a self-trigger needs no monitoring.
         return (state is not None and j >= state), float("nan")
 
 

@@ -1,0 +1,151 @@
+"""Every figure function of etmpc.plotting: returns a Figure with labelled axes and a
+legend wherever an axis has several labelled curves, leaves matplotlib's global
+settings alone, and refuses inconsistent arguments. Agg backend (tests/conftest.py);
+every figure is closed.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from etmpc import PeriodicTrigger, Plan, RelativeErrorTrigger, plotting, simulate, state_feedback
+
+A = np.array([[1.0, 0.1], [0.0, 1.0]])
+B = np.array([[0.005], [0.1]])
+K = np.array([[-3.0, -2.5]])
+PLANT = lambda x, u: A @ x + B @ u  # noqa: E731
+X0 = np.array([1.0, -0.5])
+
+
+def mpc_like(x, k):
+    """An open-loop plan of 5 inputs with its nominal prediction (6 reference states)."""
+    xs, us = [x], []
+    for _ in range(5):
+        us.append(K @ xs[-1])
+        xs.append(PLANT(xs[-1], us[-1]))
+    return Plan(inputs=np.array(us), reference=np.array(xs), cost=float(x @ x))
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {
+        "periodic": simulate(PLANT, state_feedback(K), PeriodicTrigger(1), X0, 30),
+        "event": simulate(PLANT, state_feedback(K), RelativeErrorTrigger(0.2), X0, 30),
+        "plan": simulate(PLANT, mpc_like, PeriodicTrigger(5), X0, 30),
+    }
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    yield
+    plt.close("all")
+
+
+def _labelled(ax) -> bool:
+    return bool(ax.get_ylabel()) or any(t.get_text() for t in ax.get_yticklabels())
+
+
+def _legend_texts(fig) -> set[str]:
+    legends = [ax.get_legend() for ax in fig.axes] + list(fig.legends)
+    return {t.get_text() for lg in legends if lg is not None for t in lg.get_texts()}
+
+
+def check_figure(fig):
+    """A Figure; every axis has a y label (or tick labels); an x label on it or on an axis sharing x;
+    where an axis has two or more labelled curves, a legend of the figure names them (one legend may
+    serve stacked axes that repeat the same curves, as in plot_states)."""
+    assert isinstance(fig, Figure)
+    assert fig.axes
+    for ax in fig.axes:
+        assert _labelled(ax), f"axis without a y label: {ax}"
+        assert any(a.get_xlabel() for a in ax.get_shared_x_axes().get_siblings(ax)), f"no x label for {ax}"
+        _, labels = ax.get_legend_handles_labels()
+        if len(labels) >= 2:
+            assert set(labels) <= _legend_texts(fig), f"several curves {labels} but no legend names them"
+    return fig
+
+
+FIGURES = {
+    "plot_closed_loop": lambda r: plotting.plot_closed_loop(r["event"], state_labels=["p", "v"]),
+    "plot_error_threshold": lambda r: plotting.plot_error_threshold(r["event"], title="Fig. 2-1"),
+    "plot_error_threshold_raw": lambda r: plotting.plot_error_threshold(r["event"], applied=False),
+    "plot_trigger_comparison": lambda r: plotting.plot_trigger_comparison([r["periodic"], r["event"]]),
+    "plot_trigger_instants": lambda r: plotting.plot_trigger_instants([r["periodic"], r["event"]], ["a", "b"]),
+    "plot_prediction_vs_actual": lambda r: plotting.plot_prediction_vs_actual(r["plan"], 1, state_index=1),
+    "plot_states": lambda r: plotting.plot_states([r["periodic"], r["event"]], ["a", "b"], ["p", "v"], dt=0.1),
+    "plot_path": lambda r: plotting.plot_path([r["periodic"], r["event"]], ["a", "b"]),
+    "plot_distance": lambda r: plotting.plot_distance([r["periodic"], r["event"]], ["a", "b"], target=[0.0, 0.0],
+                                                      colors=["k", "r"]),
+    "plot_cost_comparison": lambda r: plotting.plot_cost_comparison(np.arange(5), np.linspace(5, 1, 5),
+                                                                    np.linspace(4.5, 0.5, 5)),
+    "plot_inter_event_times": lambda r: plotting.plot_inter_event_times(
+        np.linspace(0.1, 1, 10), np.arange(10.0), xlabel="mu", ylabel="mean", marks={"a": 0.3, "b": 0.7}),
+    "plot_self_trigger": lambda r: plotting.plot_self_trigger(np.geomspace(1, 1e-3, 8), np.geomspace(2, 2e-3, 8),
+                                                              np.linspace(-1, 1, 8), titles=("a", "b")),
+}
+
+
+def test_every_plot_function_is_covered():
+    assert set(plotting.__all__) <= {name.removesuffix("_raw") for name in FIGURES}
+
+
+@pytest.mark.parametrize("name", sorted(FIGURES))
+def test_figure_is_labelled_and_leaves_rcparams_alone(name, runs):
+    before = dict(matplotlib.rcParams)
+    check_figure(FIGURES[name](runs))
+    assert dict(matplotlib.rcParams) == before
+
+
+def test_closed_loop_content(runs):
+    r = runs["event"]
+    fig = check_figure(plotting.plot_closed_loop(r))
+    states, inputs, updates = fig.axes
+    assert len(states.get_lines()) == 2 and len(inputs.get_lines()) == 1
+    assert str(r.n_evaluations) in fig._suptitle.get_text()
+    assert updates.get_xlabel() == "time $k$ [steps]"
+    check_figure(r.plot(title="via the result"))  # ClosedLoopResult.plot delegates here
+
+
+def test_trigger_comparison_labels_default_to_rule_names(runs):
+    fig = plotting.plot_trigger_comparison([runs["periodic"], runs["event"]], labels=["one", "two"])
+    assert [t.get_text() for t in fig.axes[1].get_yticklabels()] == ["one", "two"]
+    fig = plotting.plot_trigger_comparison([runs["periodic"], runs["event"]])
+    assert [t.get_text() for t in fig.axes[1].get_yticklabels()] == [runs["periodic"].rule, runs["event"].rule]
+
+
+def test_prediction_vs_actual_draws_the_plan(runs):
+    r = runs["plan"]
+    fig = plotting.plot_prediction_vs_actual(r, 0)
+    predicted = fig.axes[0].get_lines()[0]
+    np.testing.assert_allclose(predicted.get_ydata(), r.plans[0].reference[:, 0])
+
+
+def test_distance_is_log_scaled_and_uses_the_target(runs):
+    r = runs["periodic"]
+    fig = plotting.plot_distance([r], ["a"], target=[1.0, 0.0])
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log"
+    np.testing.assert_allclose(ax.get_lines()[0].get_ydata(), np.linalg.norm(r.x - [1.0, 0.0], axis=1))
+
+
+@pytest.mark.parametrize("call,match", [
+    (lambda r: plotting.plot_trigger_instants([r["event"]], ["a", "b"]), "one entry per run"),
+    (lambda r: plotting.plot_trigger_comparison([r["event"]], labels=["a", "b"]), "one entry per run"),
+    (lambda r: plotting.plot_path([], []), "at least one run"),
+    (lambda r: plotting.plot_states([r["event"]], ["a"], ["p", "v", "w"]), "state_labels"),
+    (lambda r: plotting.plot_distance([r["event"]], ["a"], colors=["k", "r"]), "colors"),
+    (lambda r: plotting.plot_distance([r["event"]], ["a"], target=[0.0]), "target"),
+    (lambda r: plotting.plot_prediction_vs_actual(r["plan"], 99), "interval must lie in"),
+    (lambda r: plotting.plot_prediction_vs_actual(r["plan"], 0, state_index=2), "state_index"),
+    (lambda r: plotting.plot_cost_comparison(np.arange(3), np.ones(3), np.ones(4)), "one length"),
+    (lambda r: plotting.plot_self_trigger(np.ones(3), np.ones(3), np.ones(3) * 1j), "D must be real"),
+    (lambda r: plotting.plot_inter_event_times(np.ones((2, 2)), np.ones(4), xlabel="", ylabel=""), "x_values"),
+])
+def test_inconsistent_arguments_are_refused(call, match, runs):
+    with pytest.raises(ValueError, match=match):
+        call(runs)
+    assert not plt.get_fignums()  # refused before a figure was opened
