@@ -7,63 +7,34 @@ from pathlib import Path
 
 import pytest
 
-from etmpc.ledger import ENTRY_KEYS, STATUSES, Ledger, find_ledger_dir, load_thesis_entries
+from etmpc.ledger import (
+    STATUSES,
+    Ledger,
+    Printed,
+    Verdict,
+    claim,
+    compare_number,
+    conditional,
+    exact,
+    find_ledger_dir,
+    load_thesis_entries,
+    not_given,
+    validate_ledger,
+)
 
 LEDGER_DIR = Path(__file__).resolve().parents[1] / "book" / "ledger"
 RESULT_FILES = sorted(LEDGER_DIR.glob("ch*.json"))
-
-
-def _results() -> dict[str, dict]:
-    out = {}
-    for f in RESULT_FILES:
-        for entry in json.loads(f.read_text(encoding="utf-8")):
-            assert entry["id"] not in out, f"{entry['id']} appears twice"
-            out[entry["id"]] = entry
-    return out
 
 
 def test_result_files_exist():
     assert RESULT_FILES, "no book/ledger/chNN.json: the chapter notebooks write them when executed"
 
 
-@pytest.mark.parametrize("path", RESULT_FILES, ids=lambda p: p.name)
-def test_result_schema(path):
-    rows = json.loads(path.read_text(encoding="utf-8"))
-    assert isinstance(rows, list) and rows
-    chapter = int(path.stem[2:])
-    for e in rows:
-        assert set(ENTRY_KEYS) <= set(e), f"{e.get('id')}: missing {set(ENTRY_KEYS) - set(e)}"
-        assert e["status"] in STATUSES, f"{e['id']}: status {e['status']!r}"
-        assert e["chapter"] == chapter, f"{e['id']} is in {path.name} but says chapter {e['chapter']}"
-        assert e["id"].startswith(f"ch{chapter:02d}.")
-        assert isinstance(e["claim"], str) and e["claim"].strip()
-        assert isinstance(e["source"], str) and e["source"].strip()
-        if e["status"] != "reproduced":
-            assert isinstance(e["note"], str) and e["note"].strip(), f"{e['id']} is {e['status']} without a note"
-        if e["status"] == "not-given-in-thesis":
-            assert e["thesis"] is None
-
-
-def test_every_thesis_entry_has_a_result():
-    results = _results()
-    missing = [t["id"] for t in load_thesis_entries(LEDGER_DIR) if t["id"] not in results]
-    assert not missing, f"thesis entries without a result: {missing}"
-
-
-def test_results_match_thesis_side():
-    """The thesis side of every result is the hand-typed one (nothing re-typed in notebooks)."""
-    results = _results()
-    for t in load_thesis_entries(LEDGER_DIR):
-        r = results[t["id"]]
-        for key in ("claim", "source", "thesis", "chapter"):
-            assert r[key] == t[key], f"{t['id']}: {key} differs from thesis.yaml"
-
-
-def test_results_are_written_deterministically():
-    for f in RESULT_FILES:
-        rows = json.loads(f.read_text(encoding="utf-8"))
-        text = json.dumps(rows, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
-        assert f.read_text(encoding="utf-8") == text, f"{f.name} is not in the Ledger.write format"
+def test_the_committed_ledger_is_valid():
+    """Schema, statuses, notes, thesis side, completeness: the same check as the book build."""
+    entries, problems = validate_ledger(LEDGER_DIR)
+    assert problems == []
+    assert len(entries) >= len(load_thesis_entries(LEDGER_DIR))
 
 
 # ---------------------------------------------------------------- the API
@@ -82,9 +53,9 @@ def tmp_ledger(tmp_path):
 def test_numeric_status_uses_printed_precision(tmp_ledger):
     led = Ledger(9, tmp_ledger)
     assert led.record("ch09.x", ours=0.29336).status == "reproduced"
-    assert led.record("ch09.x", ours=0.2935, note="n").status == "differs"
+    assert led.record("ch09.x", ours=0.2935, note="n", replace=True).status == "differs"
     with pytest.raises(ValueError, match="needs a note"):
-        led.record("ch09.x", ours=0.3)
+        Ledger(9, tmp_ledger).record("ch09.x", ours=0.3, verdict=Verdict("differs"))
 
 
 def test_write_requires_all_entries(tmp_ledger):
@@ -92,7 +63,7 @@ def test_write_requires_all_entries(tmp_ledger):
     led.record("ch09.x", ours=0.2934)
     with pytest.raises(ValueError, match="ch09.y"):
         led.write()
-    led.record("ch09.y", ours="every step", status="qualitative-mismatch", note="checked")
+    led.record("ch09.y", ours="every step", verdict=claim(False, "checked"))
     path = led.write()
     rows = json.loads(path.read_text())
     assert [r["id"] for r in rows] == ["ch09.x", "ch09.y"]
@@ -104,6 +75,9 @@ def test_extra_entry_needs_claim_and_source(tmp_ledger):
         led.record("ch09.z", ours=1.0)
     e = led.record("ch09.z", ours=1.0, claim="K", source="(9.1)", note="not printed")
     assert e.status == "not-given-in-thesis" and e.thesis is None
+    with pytest.raises(ValueError, match="not-given"):
+        led.record("ch09.w", ours=1.0, claim="K", source="(9.1)", verdict=claim(True, "x"))
+    assert e.status == "not-given-in-thesis" and e.thesis is None
 
 
 def test_bad_input(tmp_ledger):
@@ -111,11 +85,15 @@ def test_bad_input(tmp_ledger):
 
     led = Ledger(9, tmp_ledger)
     with pytest.raises(ValueError, match="status must be one of"):
-        led.record("ch09.y", ours="x", status="ok", note="n")
+        Verdict("ok")
+    with pytest.raises(TypeError, match="verdict must be a Verdict"):
+        led.record("ch09.y", ours="x", verdict="differs", note="n")
+    with pytest.raises(ValueError, match="pass a verdict"):
+        led.record("ch09.y", ours="x", note="n")
     with pytest.raises(ValueError, match="JSON"):
-        led.record("ch09.x", ours=np.array([1.0]), status="differs", note="n")
+        led.record("ch09.x", ours=np.array([1.0]), verdict=claim(False, "n"))
     with pytest.raises(ValueError, match="finite"):
-        led.record("ch09.x", ours=float("nan"), status="differs", note="n")
+        led.record("ch09.x", ours=float("nan"), verdict=claim(False, "n"))
     with pytest.raises(ValueError, match="must start with"):
         Ledger(8, tmp_ledger).record("ch09.q", ours=1, claim="c", source="s", note="n")
     with pytest.raises(ValueError, match="chapter"):
@@ -138,3 +116,109 @@ def test_fmt_small():
     assert fmt_small(3.2e-5) == "3.2e-05"
     assert fmt_small(-8.5e-20) == "< 1e-12"
     assert fmt_small(0.5, spec=".3f") == "0.500"
+
+
+# ---------------------------------------------------------------- issue 8: a ledger that cannot lie quietly
+
+
+def test_recording_an_id_twice_raises_unless_replace(tmp_ledger):
+    led = Ledger(9, tmp_ledger)
+    led.record("ch09.x", ours=0.2934)
+    with pytest.raises(ValueError, match="already recorded"):
+        led.record("ch09.x", ours=0.2934)
+    assert led.record("ch09.x", ours=0.25, note="n", replace=True).status == "differs"
+
+
+def test_printed_precision_is_kept(tmp_path):
+    (tmp_path / "thesis.yaml").write_text(
+        "- id: ch09.x\n  chapter: 9\n  claim: c\n  source: s\n  thesis: 0.2930\n", encoding="utf-8")
+    led = Ledger(9, tmp_path)
+    assert led.thesis_value("ch09.x").text == "0.2930"
+    assert led.record("ch09.x", ours=0.2934, note="n").status == "differs"   # not 0.293 at 3 decimals
+    assert led.record("ch09.x", ours=0.29304, replace=True).status == "reproduced"
+    led.write()
+    rows = json.loads((tmp_path / "ch09.json").read_text())
+    assert rows[0]["thesis"] == "0.2930"
+
+
+def test_printed_numbers():
+    p = Printed("0.2930")
+    assert p == 0.293 and p.decimals == 4 and p.window() == pytest.approx((0.29295, 0.29305))
+    assert Printed("12").decimals == 0
+    with pytest.raises(ValueError, match="fixed-point"):
+        Printed("1e-3")
+
+
+def test_verdict_builders():
+    assert compare_number(Printed("1.5"), 1.46).status == "reproduced"
+    assert compare_number(Printed("1.5"), 1.44).status == "differs"
+    assert compare_number(Printed("1.5"), 1.44, rtol=0.05).status == "reproduced"
+    assert claim(True, "e").status == "qualitative-match"
+    assert claim(False, "e").status == "qualitative-mismatch"
+    assert conditional(False, None, "A + BK singular").status == "hypothesis-not-met"
+    assert conditional(True, True, "e", exact=True).status == "reproduced"
+    assert conditional(True, False, "e").status == "qualitative-mismatch"
+    assert exact(False, "off by 3").status == "differs"
+    assert not_given("chosen").status == "not-given-in-thesis"
+    with pytest.raises(ValueError, match="conclusion_holds"):
+        conditional(True, None, "e")
+
+
+def test_evidence_goes_into_the_note(tmp_ledger):
+    e = Ledger(9, tmp_ledger).record("ch09.x", ours=0.3, note="closest reading: none.")
+    assert e.note.startswith("closest reading: none.") and "relative difference" in e.note
+
+
+def test_writes_are_atomic(tmp_ledger, monkeypatch):
+    led = Ledger(9, tmp_ledger)
+    led.record("ch09.x", ours=0.2934)
+    led.record("ch09.y", ours="x", verdict=claim(True, "checked"))
+    path = led.write()
+    before = path.read_text()
+    import etmpc.ledger as L
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(L.os, "replace", boom)
+    led.record("ch09.x", ours=0.1, note="n", replace=True)
+    with pytest.raises(OSError):
+        led.write()
+    assert path.read_text() == before                          # old file intact
+    assert not [p for p in tmp_ledger.iterdir() if p.suffix == ".tmp"]  # no temporary left
+
+
+def _valid_folder(tmp_ledger):
+    led = Ledger(9, tmp_ledger)
+    led.record("ch09.x", ours=0.2934)
+    led.record("ch09.y", ours="x", verdict=claim(True, "checked"))
+    led.write()
+    return tmp_ledger
+
+
+def test_validate_ledger_accepts_a_valid_folder(tmp_ledger):
+    entries, problems = validate_ledger(_valid_folder(tmp_ledger))
+    assert problems == [] and len(entries) == 2
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda t: t[: len(t) // 2], "not valid JSON"),
+    (lambda t: t.replace('"qualitative-match"', '"great"'), "unknown status 'great'"),
+    (lambda t: t.replace('"0.2934"', '"0.3"'), "thesis value"),
+    (lambda t: t.replace('"checked"', '""').replace('"status": "qualitative-match"', '"status": "differs"'),
+     "without a note"),
+])
+def test_validate_ledger_names_file_and_entry(tmp_ledger, damage, message):
+    folder = _valid_folder(tmp_ledger)
+    path = folder / "ch09.json"
+    path.write_text(damage(path.read_text()))
+    _, problems = validate_ledger(folder)
+    assert problems and any(message in p and "ch09.json" in p for p in problems), problems
+
+
+def test_validate_ledger_finds_a_thesis_entry_without_result(tmp_ledger):
+    folder = _valid_folder(tmp_ledger)
+    with open(folder / "thesis.yaml", "a") as fh:
+        fh.write("- id: ch09.new\n  chapter: 9\n  claim: c\n  source: s\n  thesis: 'x'\n")
+    _, problems = validate_ledger(folder)
+    assert any("ch09.new has no result" in p for p in problems)

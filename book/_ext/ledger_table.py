@@ -6,9 +6,11 @@ Usage in a MyST page::
     ```
 
 The directive reads every ``chNN.json`` beside ``thesis.yaml`` (written by the
-chapter notebooks through :class:`etmpc.ledger.Ledger`) and emits a table of
-counts per status and one table of all entries. The JSON files are declared as
-dependencies of the page, so a changed result rebuilds it.
+chapter notebooks through :class:`etmpc.ledger.Ledger`), validates them with
+:func:`etmpc.ledger.validate_ledger` (schema, statuses, completeness; a problem
+fails the build, naming the file and the entry) and emits a table of counts per
+status and one table of all entries. ``thesis.yaml`` and the JSON files are
+declared as dependencies of the page, so a changed result rebuilds it.
 """
 
 from __future__ import annotations
@@ -17,9 +19,10 @@ import json
 from pathlib import Path
 
 from docutils import nodes
+from sphinx.errors import ExtensionError
 from sphinx.util.docutils import SphinxDirective
 
-from etmpc.ledger import STATUSES
+from etmpc.ledger import STATUSES, THESIS_FILE, validate_ledger
 
 
 
@@ -63,22 +66,20 @@ class LedgerTable(SphinxDirective):
     def run(self):
         src_dir = Path(self.env.srcdir)
         folder = src_dir / self.options.get("path", "book/ledger")
-        files = sorted(folder.glob("ch*.json"))
         self.env.note_dependency(__file__)  # a change to this directive rebuilds the page
-        entries = []
-        for f in files:
+        self.env.note_dependency(str(folder / THESIS_FILE))
+        for f in sorted(folder.glob("ch*.json")):
             self.env.note_dependency(str(f))
-            entries.extend(json.loads(f.read_text(encoding="utf-8")))
+        entries, problems = validate_ledger(folder)
+        if problems:
+            raise ExtensionError("the reproduction ledger is invalid:\n  " + "\n  ".join(problems))
         counts = {s: sum(e["status"] == s for e in entries) for s in STATUSES}
-        out = []
         summary = _table(
             ("status", "entries"),
             [(s, str(n)) for s, n in counts.items()] + [("total", str(len(entries)))],
             (3, 1),
         )
-        out.append(summary)
-        out.append(self._entries_table(entries))
-        return out
+        return [summary, self._entries_table(entries)]
 
     @staticmethod
     def _entries_table(entries) -> nodes.table:
@@ -92,6 +93,12 @@ class LedgerTable(SphinxDirective):
             status = nodes.paragraph()
             status += nodes.strong(text=e["status"])
             note = [nodes.paragraph(text=e["note"])] if e["note"] else []
+            reading = e.get("reading")
+            if reading:
+                para = nodes.paragraph()
+                para += nodes.emphasis(text="best reading: ")
+                para += nodes.Text(f"{reading['best']} ({reading['summary']})")
+                note.append(para)
             rows.append(([head, nodes.paragraph(text=e["claim"])], _fmt(e["thesis"]), _fmt(e["ours"]),
                          [status, *note]))
         return _table(("entry", "thesis", "ours", "status"), rows, (4, 2, 3, 4))

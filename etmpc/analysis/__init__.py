@@ -10,6 +10,9 @@ from . import feasible
 from . import estimates
 from . import checks
 from . import lti_checks
+from . import readings
+from . import bounds
+from . import seeds
 from .sets import *  # noqa: F401,F403
 from .lipschitz import *  # noqa: F401,F403
 from .terminal import *  # noqa: F401,F403
@@ -17,6 +20,9 @@ from .feasible import *  # noqa: F401,F403
 from .estimates import *  # noqa: F401,F403
 from .checks import *  # noqa: F401,F403
 from .lti_checks import *  # noqa: F401,F403
+from .readings import *  # noqa: F401,F403
+from .bounds import *  # noqa: F401,F403
+from .seeds import *  # noqa: F401,F403
 
 __all__ = [
     *sets.__all__,
@@ -26,4 +32,7 @@ __all__ = [
     *estimates.__all__,
     *checks.__all__,
     *lti_checks.__all__,
+    *readings.__all__,
+    *bounds.__all__,
+    *seeds.__all__,
 ]

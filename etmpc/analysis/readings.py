@@ -1,0 +1,435 @@
+"""The readings explorer: evaluate a claim of the thesis under every plausible reading.
+
+A printed value that the book does not reproduce may be the thesis's error or
+the book's misreading. Before a ledger entry says "differs", the plausible
+readings of the claim are declared as a grid of :class:`Axis` (formula variants,
+which norm, ``Q`` or ``Q~``, DARE or Lyapunov ``P``, the gain sign, units,
+measured or predicted states, and **extraction errors in the printed data**:
+the text was extracted from a PDF, so a printed number or matrix may have lost
+or gained characters), and the claim is evaluated under each combination
+(:func:`explore_readings`).
+
+The :class:`ReadingsReport` says which readings reproduce the printed value,
+which come closest, and how many hits chance alone would give: a hit among a
+thousand tries is evidence only if that expectation is well below one. Its
+:meth:`ReadingsReport.verdict` is what the ledger records:
+
+* the literal reading (the first option of every axis) reproduces: ``reproduced``;
+* another reading reproduces and chance is small: ``reading-dependent``
+  ("reproduces under reading X, not under the printed data");
+* otherwise ``differs`` (or ``qualitative-mismatch`` for a claim without a
+  number), naming the closest reading, and saying when hits are explained by
+  chance.
+
+Chance estimate (numbers): the distinct values tried are treated as if spread
+log-uniformly over the decades they span (at least one decade, the printed
+value included); the probability that one lands in the printed rounding window
+``[p - h, p + h]`` is ``log10((p + h)/(p - h)) / span``, and the expected number of
+chance hits is that times the number of distinct values. For a claim with
+discrete outcomes, the caller states the probability ``p_single`` that one
+reading matches by chance (and says why on the page).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..ledger import Printed, Verdict
+
+__all__ = [
+    "Axis",
+    "Reading",
+    "ReadingsReport",
+    "explore_readings",
+    "matrix_misprints",
+    "scalar_misprints",
+]
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One dimension of the readings grid.
+
+    Parameters
+    ----------
+    name : str
+        The keyword under which the option's value is passed to the evaluator.
+    options : mapping or sequence of (label, value)
+        The readings along this axis; **the first one is the literal reading**
+        (the text as printed).
+    """
+
+    name: str
+    options: tuple
+
+    def __init__(self, name: str, options: Mapping[str, Any] | Sequence[tuple[str, Any]]):
+        items = tuple(options.items()) if isinstance(options, Mapping) else tuple(options)
+        if not items:
+            raise ValueError(f"axis {name!r} needs at least one option (the literal reading first)")
+        labels = [str(label) for label, _ in items]
+        if len(set(labels)) != len(labels):
+            raise ValueError(f"axis {name!r} has repeated labels: {labels}")
+        object.__setattr__(self, "name", str(name))
+        object.__setattr__(self, "options", tuple((str(label), value) for label, value in items))
+
+    @property
+    def literal(self) -> str:
+        """The label of the literal reading."""
+        return self.options[0][0]
+
+
+# ---------------------------------------------------------------- extraction errors
+
+
+def scalar_misprints(text: str) -> dict[str, float]:
+    """Extraction-error variants of a printed scalar, generated systematically.
+
+    The variants: a lost or gained minus sign; each digit lost; each digit
+    doubled; the decimal point lost, or moved one place either way; two adjacent
+    digits transposed. Labels say what changed; the printed text itself is the
+    first entry (``"as printed"``). Duplicated values are kept once (first label).
+
+    Examples
+    --------
+    >>> v = scalar_misprints("0.98")
+    >>> v["as printed"], v["minus sign lost or gained"], v["digit 2 ('9') lost"]
+    (0.98, -0.98, 0.8)
+    >>> len(v) > 8
+    True
+    """
+    text = str(text).strip()
+    try:
+        float(text)
+    except ValueError as exc:
+        raise ValueError(f"not a printed number: {text!r}") from exc
+    sign, body = ("-", text[1:]) if text.startswith("-") else ("", text.lstrip("+"))
+    out: dict[str, float] = {}
+
+    def add(label: str, candidate: str) -> None:
+        try:
+            value = float(candidate)
+        except ValueError:
+            return
+        if math.isfinite(value) and value not in out.values():
+            out[label] = value
+
+    add("as printed", text)
+    add("minus sign lost or gained", body if sign else "-" + body)
+    digits = [i for i, ch in enumerate(body) if ch.isdigit()]
+    for n, i in enumerate(digits):
+        add(f"digit {n + 1} ({body[i]!r}) lost", sign + body[:i] + body[i + 1:])
+    for n, i in enumerate(digits):
+        add(f"digit {n + 1} ({body[i]!r}) doubled", sign + body[:i] + body[i] + body[i:])
+    if "." in body:
+        p = body.index(".")
+        plain = body.replace(".", "")
+        add("decimal point lost", sign + plain)
+        for shift in (-1, 1):
+            q = p + shift
+            if 0 <= q <= len(plain):
+                add(f"decimal point moved {'left' if shift < 0 else 'right'}", sign + plain[:q] + "." + plain[q:])
+    for a, b in zip(digits, digits[1:]):
+        if b == a + 1 and body[a] != body[b]:
+            add(f"digits {body[a]}{body[b]} transposed", sign + body[:a] + body[b] + body[a] + body[b + 1:])
+    return out
+
+
+def _entry_text(value: float) -> str:
+    text = np.format_float_positional(float(value), trim="-")
+    return text[:-1] if text.endswith(".") else text
+
+
+def matrix_misprints(M, *, entries: bool = True) -> dict[str, np.ndarray]:
+    """Extraction-error variants of a printed matrix, generated systematically.
+
+    The variants: the matrix as printed; transposed; an identity read as a
+    matrix of ones and a matrix of ones read as an identity (where the matrix is
+    one of those); and, with ``entries=True``, every variant of
+    :func:`scalar_misprints` applied to one entry at a time (a zero entry also
+    read as a 1, a lost character being the likeliest way to print 0).
+
+    Examples
+    --------
+    >>> v = matrix_misprints(np.eye(2))
+    >>> v["identity read as ones"].tolist()
+    [[1.0, 1.0], [1.0, 1.0]]
+    """
+    A = np.atleast_2d(np.asarray(M, dtype=float))
+    out: dict[str, np.ndarray] = {"as printed": A.copy()}
+
+    def add(label: str, B: np.ndarray) -> None:
+        if not any(np.array_equal(B, C) for C in out.values()):
+            out[label] = B
+
+    add("transposed", A.T.copy())
+    if A.shape[0] == A.shape[1]:
+        if np.array_equal(A, np.eye(A.shape[0])):
+            add("identity read as ones", np.ones_like(A))
+        if np.array_equal(A, np.ones_like(A)):
+            add("ones read as identity", np.eye(A.shape[0]))
+    if entries:
+        for idx in np.ndindex(A.shape):
+            variants = scalar_misprints(_entry_text(A[idx]))
+            if A[idx] == 0:
+                variants["zero read for a one"] = 1.0
+            for label, value in variants.items():
+                if label == "as printed":
+                    continue
+                B = A.copy()
+                B[idx] = value
+                add(f"entry {idx}: {label}", B)
+    return out
+
+
+# ---------------------------------------------------------------- the grid
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One point of the grid and what the claim evaluates to there.
+
+    Attributes
+    ----------
+    choice : tuple of (axis, label)
+        The option taken on every axis.
+    value : Any
+        The evaluated value (``None`` if the evaluation raised).
+    hit : bool
+        Whether it reproduces the printed value or claim.
+    distance : float
+        Relative distance to the printed number (or the caller's distance).
+    error : str
+        The exception message where the evaluation raised, else ``""``.
+    """
+
+    choice: tuple
+    value: Any
+    hit: bool
+    distance: float
+    error: str = ""
+
+    def departures(self, axes: Sequence[Axis]) -> tuple[tuple[str, str], ...]:
+        """The non-literal choices of this reading."""
+        literal = {a.name: a.literal for a in axes}
+        return tuple((n, lab) for n, lab in self.choice if literal[n] != lab)
+
+    def label(self, axes: Sequence[Axis]) -> str:
+        dep = self.departures(axes)
+        return "literal (as printed)" if not dep else "; ".join(f"{n}: {lab}" for n, lab in dep)
+
+
+@dataclass(frozen=True)
+class ReadingsReport:
+    """What :func:`explore_readings` found.
+
+    Attributes
+    ----------
+    claim : str
+    printed : str
+        The printed value or claim.
+    axes : tuple of Axis
+    readings : tuple of Reading
+        Every grid point, in grid order (the literal reading first).
+    n_distinct : int
+        Distinct values among the readings (rounded to 10 significant digits).
+    chance : float or None
+        Expected number of hits from chance alone (see the module docstring).
+    numeric : bool
+        Whether the claim is a number.
+    chance_threshold : float
+        Chance below which a non-literal hit is evidence.
+    """
+
+    claim: str
+    printed: str
+    axes: tuple
+    readings: tuple
+    n_distinct: int
+    chance: float | None
+    numeric: bool
+    chance_threshold: float = 0.1
+
+    @property
+    def literal(self) -> Reading:
+        return self.readings[0]
+
+    @property
+    def hits(self) -> tuple[Reading, ...]:
+        return tuple(r for r in self.readings if r.hit)
+
+    @property
+    def failed(self) -> tuple[Reading, ...]:
+        """Readings whose evaluation raised (counted, not dropped)."""
+        return tuple(r for r in self.readings if r.error)
+
+    def closest(self, n: int = 5) -> tuple[Reading, ...]:
+        """The ``n`` readings nearest the printed value, hits and fewest departures first."""
+        ok = [r for r in self.readings if not r.error]
+        return tuple(sorted(ok, key=lambda r: (not r.hit, r.distance, len(r.departures(self.axes))))[:n])
+
+    @property
+    def best(self) -> Reading:
+        """The hit with the fewest departures from the literal reading, else the closest reading."""
+        if self.hits:
+            return min(self.hits, key=lambda r: (len(r.departures(self.axes)), r.distance))
+        return self.closest(1)[0]
+
+    def _fmt(self, value: Any) -> str:
+        if isinstance(value, (float, np.floating)):
+            return f"{float(value):.4g}"
+        return str(value)
+
+    def summary(self) -> str:
+        """One sentence: hits, tries, chance."""
+        chance = "n/a" if self.chance is None else f"{self.chance:.2g}"
+        return (f"{len(self.hits)} of {len(self.readings)} readings reproduce {self.printed!s} "
+                f"({self.n_distinct} distinct values, {len(self.failed)} failed; chance alone: {chance})")
+
+    def verdict(self) -> Verdict:
+        """The ledger verdict (see the module docstring), with the best reading attached."""
+        best = self.best
+        label = best.label(self.axes)
+        reading = {"best": label, "value": _jsonable(best.value), "hits": len(self.hits),
+                   "tried": len(self.readings), "distinct": self.n_distinct,
+                   "chance": None if self.chance is None else float(f"{self.chance:.2g}"),
+                   "summary": self.summary()}
+        match, miss = ("reproduced", "differs") if self.numeric else ("qualitative-match", "qualitative-mismatch")
+        if self.literal.hit:
+            return Verdict(match, f"The literal reading reproduces {self.printed}. {self.summary()}.", reading)
+        small = self.chance is not None and self.chance < self.chance_threshold
+        if self.hits and small:
+            return Verdict("reading-dependent",
+                           f"Reproduces under the reading '{label}' ({self._fmt(best.value)}), not under the "
+                           f"printed data (literal: {self._fmt(self.literal.value)}). {self.summary()}.", reading)
+        if self.hits:
+            return Verdict(miss, f"The literal reading gives {self._fmt(self.literal.value)}. {self.summary()}: "
+                                 f"so many hits are what chance gives, so they are not evidence.", reading)
+        gap = f", {best.distance:.1%} away" if self.numeric and np.isfinite(best.distance) else ""
+        return Verdict(miss, f"The literal reading gives {self._fmt(self.literal.value)}; no reading reproduces "
+                             f"{self.printed}; closest: '{label}' ({self._fmt(best.value)}{gap}). "
+                             f"{self.summary()}.", reading)
+
+    def to_text(self, top: int = 6) -> str:
+        """A compact table: the literal reading, then the closest ``top`` readings."""
+        rows = [self.literal] + [r for r in self.closest(top) if r is not self.literal]
+        lines = [f"readings of {self.claim!r}: printed {self.printed}",
+                 f"{'':2}{'value':>10}  {'hit':3}  reading"]
+        for r in rows:
+            value = "fails" if r.error else self._fmt(r.value)
+            lines.append(f"{'':2}{value:>10}  {'yes' if r.hit else 'no':3}  {r.label(self.axes)}")
+        lines.append("  " + self.summary())
+        return "\n".join(lines)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, (np.floating, float)):
+        return float(f"{float(value):.6g}")
+    if isinstance(value, (np.integer, int)) and not isinstance(value, bool):
+        return int(value)
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    return str(value) if value is not None else None
+
+
+def _chance_numeric(values: list[float], printed: Printed) -> float:
+    lo, hi = printed.window()
+    mags = [abs(v) for v in values + [float(printed)] if np.isfinite(v) and v != 0]
+    if lo <= 0 <= hi or not mags:
+        return float(len(values))  # a window around zero: no scale to judge against
+    span = max(1.0, math.log10(max(mags)) - math.log10(min(mags)))
+    p = math.log10(abs(hi) / abs(lo)) / span if lo > 0 else math.log10(abs(lo) / abs(hi)) / span
+    return len(values) * abs(p)
+
+
+def explore_readings(
+    evaluate: Callable[..., Any],
+    axes: Sequence[Axis],
+    printed: Printed | str | float,
+    *,
+    claim: str = "",
+    matches: Callable[[Any], bool] | None = None,
+    distance: Callable[[Any], float] | None = None,
+    p_single: float | None = None,
+    chance_threshold: float = 0.1,
+) -> ReadingsReport:
+    """Evaluate ``evaluate(**{axis.name: option value})`` over the whole grid.
+
+    Parameters
+    ----------
+    evaluate : callable
+        Returns the claim's value under one reading. An exception is recorded as
+        a failed reading (counted, not dropped).
+    axes : sequence of Axis
+        The first option of every axis is the literal reading.
+    printed : Printed, float or str
+        The printed value. A number (a :class:`~etmpc.ledger.Printed` keeps its
+        printed precision) is matched by its rounding window; anything else needs
+        ``matches``.
+    claim : str
+        Words for the table's title.
+    matches : callable, optional
+        ``matches(value) -> bool`` for a claim that is not a number.
+    distance : callable, optional
+        ``distance(value) -> float`` to rank non-numeric readings (default 0 for
+        a hit, 1 otherwise).
+    p_single : float, optional
+        For a non-numeric claim: the probability that one reading matches by
+        chance (state why on the page); the chance estimate is then
+        ``p_single * n_distinct``. Without it the chance is unknown (``None``)
+        and a non-literal hit is not taken as evidence.
+    chance_threshold : float
+        Expected chance hits below which a non-literal hit counts as evidence.
+
+    Returns
+    -------
+    ReadingsReport
+    """
+    axes = tuple(axes)
+    if not axes or not all(isinstance(a, Axis) for a in axes):
+        raise TypeError("axes must be a non-empty sequence of Axis")
+    if len({a.name for a in axes}) != len(axes):
+        raise ValueError("axis names must be distinct")
+    if not callable(evaluate):
+        raise TypeError(f"evaluate must be callable, got {type(evaluate).__name__}")
+    numeric = matches is None
+    if numeric:
+        if isinstance(printed, str) and not isinstance(printed, Printed):
+            printed = Printed(printed)
+        elif not isinstance(printed, Printed):
+            printed = Printed(np.format_float_positional(float(printed), trim="-"))
+        lo, hi = printed.window()
+        p = float(printed)
+        matches = lambda v: bool(lo <= float(v) <= hi)  # noqa: E731
+        distance = distance or (lambda v: abs(float(v) - p) / abs(p) if p else abs(float(v)))
+        text = printed.text
+    else:
+        distance = distance or (lambda v: 0.0 if matches(v) else 1.0)
+        text = str(printed)
+    if p_single is not None and not (0.0 <= p_single <= 1.0):
+        raise ValueError(f"p_single must be a probability, got {p_single!r}")
+    readings = []
+    for combo in itertools.product(*[a.options for a in axes]):
+        kwargs = {a.name: value for a, (_, value) in zip(axes, combo)}
+        choice = tuple((a.name, label) for a, (label, _) in zip(axes, combo))
+        try:
+            value = evaluate(**kwargs)
+            if numeric and not np.isfinite(float(value)):
+                raise FloatingPointError(f"non-finite value {value!r}")
+            readings.append(Reading(choice, value, bool(matches(value)), float(distance(value))))
+        except Exception as exc:  # noqa: BLE001 - a failed reading is reported, not dropped
+            readings.append(Reading(choice, None, False, float("inf"), f"{type(exc).__name__}: {exc}"))
+    values = [r.value for r in readings if not r.error]
+    if not values:
+        raise RuntimeError(f"every reading failed (a bug in evaluate?); the first: {readings[0].error}")
+    if numeric:
+        distinct = sorted({float(f"{float(v):.10g}") for v in values})
+        chance = _chance_numeric(distinct, printed)
+    else:
+        distinct = {repr(v) for v in values}
+        chance = None if p_single is None else p_single * len(distinct)
+    return ReadingsReport(claim, text, axes, tuple(readings), len(distinct), chance, numeric, chance_threshold)

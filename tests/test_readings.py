@@ -1,0 +1,103 @@
+"""Tests of etmpc.analysis.readings: the readings explorer of the fidelity pass."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from etmpc import Axis, explore_readings, matrix_misprints, scalar_misprints
+from etmpc.ledger import Printed
+
+
+def test_scalar_misprints_are_systematic():
+    v = scalar_misprints("0.2934")
+    assert v["as printed"] == 0.2934
+    assert v["minus sign lost or gained"] == -0.2934
+    assert v["digit 2 ('2') lost"] == 0.934
+    assert v["decimal point lost"] == 2934.0
+    assert v["decimal point moved right"] == 2.934
+    assert v["digits 29 transposed"] == 0.9234
+    assert len(set(v.values())) == len(v)          # each value once
+    assert scalar_misprints("-1.5")["minus sign lost or gained"] == 1.5
+    with pytest.raises(ValueError, match="not a printed number"):
+        scalar_misprints("abc")
+
+
+def test_matrix_misprints():
+    v = matrix_misprints(np.eye(2))
+    assert "identity read as ones" in v and np.array_equal(v["as printed"], np.eye(2))
+    w = matrix_misprints([[1.0, 2.0], [0.0, 3.0]])
+    assert np.array_equal(w["transposed"], [[1.0, 0.0], [2.0, 3.0]])
+    assert np.array_equal(w["entry (1, 0): zero read for a one"], [[1.0, 2.0], [1.0, 3.0]])
+    assert np.array_equal(w["entry (0, 1): minus sign lost or gained"], [[1.0, -2.0], [0.0, 3.0]])
+    assert len(matrix_misprints(np.eye(2), entries=False)) == 2   # as printed + ones (transpose is equal)
+
+
+def _square(x, root):
+    return np.sqrt(x) if root else x
+
+
+def test_literal_hit_is_reproduced():
+    rep = explore_readings(lambda x, root: _square(x, root), [Axis("x", {"printed": 0.25}),
+                                                          Axis("root", {"as printed": True, "no root": False})],
+                           Printed("0.50"), claim="sqrt(x)")
+    assert rep.literal.hit and rep.verdict().status == "reproduced"
+    assert rep.verdict().reading["best"] == "literal (as printed)"
+
+
+def test_a_rare_non_literal_hit_is_reading_dependent():
+    # the printed formula lacks a root: only the reading with the root reproduces 0.5
+    rep = explore_readings(lambda formula: 0.25 ** (0.5 if formula else 1.0),
+                           [Axis("formula", {"as printed": False, "with a square root": True})],
+                           Printed("0.50"))
+    v = rep.verdict()
+    assert v.status == "reading-dependent"
+    assert "formula: with a square root" in v.evidence and "not under the printed data" in v.evidence
+    assert rep.chance < 0.1
+
+
+def test_hits_explained_by_chance_are_not_evidence():
+    # many distinct values densely around the printed one: hits are expected by chance
+    values = {f"v{i}": 0.4 + 0.001 * i for i in range(300)}
+    rep = explore_readings(lambda v: v, [Axis("v", {"literal": 10.0, **values})], Printed("0.45"))
+    assert rep.hits and rep.chance > 0.1
+    v = rep.verdict()
+    assert v.status == "differs" and "chance" in v.evidence
+
+
+def test_no_hit_names_the_closest_and_counts_failures():
+    def f(k):
+        if k == "bad":
+            raise np.linalg.LinAlgError("singular")
+        return {"a": 0.36, "b": 0.35}[k]
+
+    rep = explore_readings(f, [Axis("k", {"a": "a", "b": "b", "bad": "bad"})], Printed("0.2934"))
+    v = rep.verdict()
+    assert v.status == "differs" and "closest: 'k: b'" in v.evidence
+    assert len(rep.failed) == 1 and "1 failed" in rep.summary()
+    assert "fails" not in rep.to_text().splitlines()[2]
+
+
+def test_categorical_claim_with_chance_model():
+    rep = explore_readings(lambda mu: 3 if mu > 1.2 else 1, [Axis("mu", {"printed": 0.29, "big": 1.3})],
+                           "every three steps", matches=lambda v: v == 3, p_single=0.1)
+    assert rep.verdict().status == "reading-dependent" or rep.chance >= 0.1
+    rep2 = explore_readings(lambda mu: 1, [Axis("mu", {"printed": 0.29})], "every three steps",
+                            matches=lambda v: v == 3)
+    assert rep2.verdict().status == "qualitative-mismatch" and rep2.chance is None
+
+
+def test_every_reading_failing_is_an_error():
+    with pytest.raises(RuntimeError, match="every reading failed"):
+        explore_readings(lambda wrong_name: 1.0, [Axis("a", {"x": 1})], Printed("1.0"))
+
+
+def test_bad_arguments():
+    with pytest.raises(TypeError, match="axes"):
+        explore_readings(lambda: 1.0, [], Printed("1.0"))
+    with pytest.raises(ValueError, match="distinct"):
+        explore_readings(lambda a: 1.0, [Axis("a", {"x": 1}), Axis("a", {"y": 2})], Printed("1.0"))
+    with pytest.raises(ValueError, match="repeated labels"):
+        Axis("a", [("x", 1), ("x", 2)])
+    with pytest.raises(ValueError, match="probability"):
+        explore_readings(lambda a: 1, [Axis("a", {"x": 1})], "c", matches=bool, p_single=2.0)
