@@ -116,6 +116,20 @@ def test_fmt_small():
     assert fmt_small(3.2e-5) == "3.2e-05"
     assert fmt_small(-8.5e-20) == "< 1e-12"
     assert fmt_small(0.5, spec=".3f") == "0.500"
+    # judged against the scale: a DARE residual of 1e-14 on a P of about 1e-3 is not noise
+    assert fmt_small(1e-14, scale=1e-3) == "1.0e-14"
+    assert fmt_small(1e-14, scale=1e3) == "< 1e-09"
+    assert fmt_small(5e-10, floor=1e-9) == "< 1e-09"
+    with pytest.raises(ValueError, match="scale"):
+        fmt_small(1.0, scale=0.0)
+
+
+def test_glue_text_outside_a_kernel_returns_the_text():
+    from etmpc import glue_text
+
+    assert glue_text("x", 0.12345, ".2f") == "0.12"
+    with pytest.raises(ValueError, match="identifier"):
+        glue_text("not a name", 1)
 
 
 # ---------------------------------------------------------------- issue 8: a ledger that cannot lie quietly
