@@ -17,8 +17,8 @@ $(STAMP): requirements.txt pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-# Warnings fail the build. Notebooks execute through the jupyter-cache in
-# _build/.jupyter_cache: a notebook re-runs only when its code changed.
+# Warnings fail the build. The HTML is rendered from the committed, executed
+# notebooks (execute_notebooks: off); `make test` re-executes each one once (nbval).
 book: $(STAMP)
 	$(JB) build . -W -n --keep-going
 
@@ -26,9 +26,11 @@ book: $(STAMP)
 book-strict: $(STAMP)
 	$(JB) build . --all -W -n --keep-going
 
-# The whole suite. The browser test reads _build/html, so the book is built first.
+# The whole suite, on both cores (pytest-xdist, one file per worker: a notebook runs
+# in one kernel). The browser test reads _build/html, so the book is built first.
 test: book
-	$(PY) -m pytest tests etmpc book --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=600 -q -rs
+	$(PY) -m pytest tests etmpc book --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=600 \
+		-q -rs -n 2 --dist loadfile
 
 unit: $(STAMP)
 	$(PY) -m pytest tests etmpc --doctest-modules -q --ignore=tests/test_browser.py

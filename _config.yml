@@ -24,11 +24,12 @@ exclude_patterns:
   - book/ledger
 
 execute:
-  # Cached execution: a notebook re-runs only when its code cells change.
-  execute_notebooks: cache
-  cache: _build/.jupyter_cache
-  timeout: 300            # seconds per notebook
-  raise_on_error: true    # a failing cell fails the build
+  # The HTML is built from the committed, executed notebooks; the notebooks are
+  # executed once per test run, by nbval in `make test`, which compares every
+  # output with the committed one (so what the book shows is what a rerun gives).
+  execute_notebooks: "off"
+  timeout: 300            # seconds per notebook (when executed by hand with `execute_notebooks: force`)
+  raise_on_error: true
   stderr_output: show
   run_in_temp: false      # notebooks run in book/, where etmpc.ledger finds book/ledger
 
@@ -67,7 +68,7 @@ sphinx:
     # MathJax 3 served from the book itself (vendored in _vendor/mathjax): the book
     # must render offline. Relative paths are resolved against _static/.
     html_static_path: ["_vendor", "book/_css"]
-    html_css_files: ["ledger.css"]
+    html_css_files: ["ledger.css", "layout.css"]
     mathjax_path: mathjax/tex-chtml.js
     bibtex_reference_style: author_year
     nb_execution_show_tb: true

@@ -10,3 +10,4 @@ parts:
   - caption: Reproduction
     chapters:
       - file: book/ledger
+      - file: book/notation
