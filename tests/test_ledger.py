@@ -189,12 +189,10 @@ def test_writes_are_atomic(tmp_ledger, monkeypatch):
     led.record("ch09.y", ours="x", verdict=claim(True, "checked"))
     path = led.write()
     before = path.read_text()
-    import etmpc.ledger as L
-
     def boom(*a, **k):
         raise OSError("disk full")
 
-    monkeypatch.setattr(L.os, "replace", boom)
+    monkeypatch.setattr("etmpc.ledger.files.os.replace", boom)
     led.record("ch09.x", ours=0.1, note="n", replace=True)
     with pytest.raises(OSError):
         led.write()

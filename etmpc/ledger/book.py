@@ -1,0 +1,224 @@
+"""The :class:`Ledger` a chapter notebook records its results in, and its entries."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .files import _atomic_write, _dumps, _thesis_json, find_ledger_dir, load_thesis_entries
+from .verdicts import STATUSES, Printed, Verdict, compare_number, not_given
+
+__all__ = ["Ledger", "LedgerEntry"]
+
+@dataclass(frozen=True)
+class LedgerEntry:
+    """One row of the ledger.
+
+    Attributes
+    ----------
+    id : str
+        Stable identifier, ``"chNN.name"``.
+    chapter : int
+        Thesis chapter.
+    claim : str
+        What the thesis says, in words.
+    source : str
+        Where it says it (equation, figure, page).
+    thesis : Any
+        The value as printed (printed numbers as their text, a string, or ``None``).
+    ours : Any
+        What the book computed (JSON-serialisable, rounded on purpose).
+    status : str
+        One of :data:`STATUSES`, computed from the check.
+    note : str
+        How the comparison was made; required when ``status`` is not ``reproduced``.
+    reading : dict or None
+        The best reading and the chance estimate, for entries explored with
+        :func:`etmpc.analysis.explore_readings`.
+    """
+
+    id: str
+    chapter: int
+    claim: str
+    source: str
+    thesis: Any
+    ours: Any
+    status: str
+    note: str
+    reading: dict | None = field(default=None)
+
+
+class Ledger:
+    """Collect one chapter's results and write ``chNN.json``.
+
+    Parameters
+    ----------
+    chapter : int
+        The thesis chapter the notebook reproduces.
+    ledger_dir : path-like, optional
+        Where ``thesis.yaml`` lives; found with :func:`find_ledger_dir` by default.
+    """
+
+    def __init__(self, chapter: int, ledger_dir: str | os.PathLike[str] | None = None) -> None:
+        if isinstance(chapter, bool) or not isinstance(chapter, int) or chapter < 1:
+            raise ValueError(f"chapter must be a positive int, got {chapter!r}")
+        self.chapter = chapter
+        self.dir = Path(ledger_dir) if ledger_dir is not None else find_ledger_dir()
+        self._thesis = {e["id"]: e for e in load_thesis_entries(self.dir) if e["chapter"] == chapter}
+        self._entries: dict[str, LedgerEntry] = {}
+
+    @property
+    def path(self) -> Path:
+        """The file :meth:`write` writes: ``chNN.json`` beside ``thesis.yaml``."""
+        return self.dir / f"ch{self.chapter:02d}.json"
+
+    def thesis_value(self, id: str) -> Any:
+        """The printed thesis value of an entry (a :class:`Printed` for numbers)."""
+        try:
+            return self._thesis[id]["thesis"]
+        except KeyError:
+            raise KeyError(f"{id!r} is not a chapter-{self.chapter} entry of thesis.yaml") from None
+
+    def record(
+        self,
+        id: str,
+        ours: Any,
+        verdict: Verdict | None = None,
+        note: str = "",
+        *,
+        claim: str | None = None,
+        source: str | None = None,
+        replace: bool = False,
+        status: str | None = None,
+    ) -> LedgerEntry:
+        """Record what the book computed for one entry; the status comes from ``verdict``.
+
+        Parameters
+        ----------
+        id : str
+            The entry's id in ``thesis.yaml``. An id not listed there is a result
+            the thesis does not give: pass ``claim`` and ``source``; its verdict
+            must be :func:`not_given` (the default for such an id).
+        ours : Any
+            The computed value, JSON-serialisable and rounded on purpose.
+        verdict : Verdict, optional
+            The check that was made (:func:`compare_number`, :func:`claim`,
+            :func:`conditional`, :func:`exact`, :func:`not_given`, or a readings
+            report's :meth:`~etmpc.analysis.ReadingsReport.verdict`). If omitted,
+            a numeric ``ours`` is compared with a numeric thesis value at the
+            printed precision; anything else needs a verdict.
+        note : str
+            How the comparison was made, in words (built from computed values).
+            The verdict's evidence is appended. Required unless the status is
+            ``reproduced``.
+        replace : bool
+            Recording an id twice raises unless ``replace=True``.
+        status : str, optional
+            Transitional: a typed status, accepted only until every notebook
+            passes a computed ``verdict``; it is turned into ``Verdict(status)``.
+            Do not use it in new code.
+
+        Returns
+        -------
+        LedgerEntry
+        """
+        if not isinstance(id, str) or not id.startswith(f"ch{self.chapter:02d}."):
+            raise ValueError(f"id {id!r} must start with 'ch{self.chapter:02d}.'")
+        if id in self._entries and not replace:
+            raise ValueError(f"{id!r} is already recorded; pass replace=True to overwrite it")
+        if status is not None:
+            if verdict is not None:
+                raise ValueError(f"{id!r}: pass a verdict or a status, not both")
+            verdict = Verdict(status)
+        if verdict is not None and not isinstance(verdict, Verdict):
+            raise TypeError(f"verdict must be a Verdict (etmpc.ledger.compare_number, claim, ...), "
+                            f"got {type(verdict).__name__}")
+        if id in self._thesis:
+            spec = self._thesis[id]
+            if claim is not None or source is not None:
+                raise ValueError(f"{id!r}: claim and source come from thesis.yaml; do not pass them")
+            claim, source, thesis = spec["claim"], spec["source"], spec["thesis"]
+            if verdict is None:
+                if isinstance(thesis, Printed) and _is_number(ours):
+                    verdict = compare_number(thesis, ours)
+                else:
+                    raise ValueError(f"{id!r}: pass a verdict (only numbers are compared automatically)")
+            if verdict.status == "not-given-in-thesis":
+                raise ValueError(f"{id!r} is in thesis.yaml: the thesis gives it, so it cannot be not-given")
+        else:
+            if claim is None or source is None:
+                raise ValueError(
+                    f"{id!r} is not in thesis.yaml for chapter {self.chapter}: add it there, "
+                    "or pass claim= and source= for a result the thesis does not give"
+                )
+            thesis = None
+            verdict = verdict or not_given("")
+            if verdict.status != "not-given-in-thesis":
+                raise ValueError(f"{id!r}: a result with no thesis value has status 'not-given-in-thesis'")
+        _check_json(id, ours)
+        text = " ".join(p for p in (note.strip(), verdict.evidence.strip()) if p)
+        if verdict.status != "reproduced" and not text:
+            raise ValueError(f"{id!r}: status {verdict.status!r} needs a note saying what was checked")
+        entry = LedgerEntry(id, self.chapter, claim, source, _thesis_json(thesis), ours, verdict.status, text,
+                            verdict.reading)
+        self._entries[id] = entry
+        return entry
+
+    @property
+    def entries(self) -> tuple[LedgerEntry, ...]:
+        """Recorded entries, thesis entries first in ``thesis.yaml`` order, then extras."""
+        order = list(self._thesis) + sorted(set(self._entries) - set(self._thesis))
+        return tuple(self._entries[i] for i in order if i in self._entries)
+
+    def missing(self) -> list[str]:
+        """Ids of thesis entries of this chapter that have no result yet."""
+        return [i for i in self._thesis if i not in self._entries]
+
+    def write(self) -> Path:
+        """Write ``chNN.json`` atomically (deterministic: fixed order, sorted keys, trailing newline).
+
+        Raises
+        ------
+        ValueError
+            If a thesis entry of the chapter has no result.
+        """
+        missing = self.missing()
+        if missing:
+            raise ValueError(f"chapter {self.chapter}: no result recorded for {missing}")
+        rows = [_row(e) for e in self.entries]
+        _atomic_write(self.path, _dumps(rows))
+        return self.path
+
+    def summary(self) -> dict[str, int]:
+        """Counts per status of the recorded entries."""
+        counts = {s: 0 for s in STATUSES}
+        for e in self._entries.values():
+            counts[e.status] += 1
+        return {k: v for k, v in counts.items() if v}
+
+
+def _row(entry: LedgerEntry) -> dict:
+    row = asdict(entry)
+    if row["reading"] is None:
+        del row["reading"]
+    return row
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_json(id: str, value: Any) -> None:
+    try:
+        json.dumps(value, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"{id!r}: ours must be JSON-serialisable and finite (convert numpy values with "
+            f"float()/round()/tolist()): {exc}"
+        ) from None
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{id!r}: ours is not finite")
