@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from etmpc import BoundCheck, PeriodicTrigger, Plan, check_feasibility_bound, check_lemma1, check_lemma3
+from etmpc import check_lemma1_open_loop
 from etmpc import boundary_decrease_ratio, check_lti_iss_gains, dlqr, models, simulate, theory
 from etmpc import worst_error_bound_ratio
 
@@ -76,6 +77,83 @@ def test_lemma1_nominal_run_has_zero_error():
     c = check_lemma1(run(gamma=0.0), A_SC, 0.0)
     assert c.holds and np.all(c.value == 0) and np.all(c.bound == 0)
     assert math.isnan(c.worst_ratio)  # 0 / 0 everywhere
+
+
+def test_lemma1_records_which_j_occurred(disturbed):
+    """Updates at 0, 4, 8 (N = 4), 12 steps: j = 1, 2, 3 three times each, j = 4 twice."""
+    c = check_lemma1(disturbed, A_SC, GAMMA)
+    np.testing.assert_array_equal(c.j_values, disturbed.steps_since_update[1:])
+    assert c.j_counts == {1: 3, 2: 3, 3: 3, 4: 2}
+    # min_j = 2: only the steps where L_f enters (at j = 1 the bound is gamma whatever L_f)
+    c2 = check_lemma1(disturbed, A_SC, GAMMA, min_j=2)
+    assert c2.j_counts == {2: 3, 3: 3, 4: 2} and np.all(c2.j_values >= 2)
+    np.testing.assert_array_equal(c2.k, [2, 3, 4, 6, 7, 8, 10, 11])
+    assert c2.holds
+    assert not check_lemma1(disturbed, 1.0, GAMMA, min_j=2).holds
+
+
+def test_lemma1_every_step_update_has_only_j_1():
+    """A run that re-solves at every step checks only j = 1, where the bound is gamma: it cannot test L_f."""
+    w = lambda rng, k, x: np.array([GAMMA])  # noqa: E731
+    r = simulate(lambda x, u: A_SC * x + u, open_loop_controller(A_SC), PeriodicTrigger(1), np.array([X0]),
+                 6, disturbance=w, seed=0)
+    c = check_lemma1(r, 1e-6, GAMMA)  # any L_f passes
+    assert c.j_counts == {1: 5} and c.holds
+    assert check_lemma1(r, A_SC, GAMMA, min_j=2).k.size == 0
+
+
+def test_lemma1_open_loop_equality_and_violation():
+    """x+ = a x + u + gamma: e_j = gamma (a^j - 1)/(a - 1), Lemma 1 with equality for j = 1..J; L_f < a fails."""
+    J = 6
+    f = lambda x, u: A_SC * x + u  # noqa: E731
+    U = np.zeros((J, 1))
+    W = np.full((J, 1), GAMMA)
+    c = check_lemma1_open_loop(f, [X0], U, A_SC, GAMMA, W)
+    np.testing.assert_array_equal(c.k, np.arange(1, J + 1))
+    assert c.j_counts == {j: 1 for j in range(1, J + 1)}
+    j = np.arange(1, J + 1)
+    np.testing.assert_allclose(c.value, GAMMA * (A_SC**j - 1) / (A_SC - 1), rtol=1e-12)
+    assert c.holds and c.worst_ratio == pytest.approx(1.0, rel=1e-12)
+    bad = check_lemma1_open_loop(f, [X0], U, 1.2, GAMMA, W)
+    assert not bad.holds
+    np.testing.assert_array_less(bad.margin[1:], 0.0)   # violated at every j >= 2 ...
+    assert bad.margin[0] == pytest.approx(0.0, abs=1e-15)  # ... but not at j = 1, where the bound is gamma
+
+
+def test_lemma1_open_loop_nonlinear_and_random_disturbance():
+    """x+ = x + 0.5 sin(x) + u: Lipschitz constant 1.5 (at x = 0); a sampled L_f on |x| >= 1 is too small."""
+    f = lambda x, u: x + 0.5 * np.sin(x) + u  # noqa: E731
+    J = 8
+    U = np.zeros((J, 1))
+    disturbance = lambda rng, k, x: rng.uniform(-GAMMA, GAMMA, size=1)  # noqa: E731
+    ok = check_lemma1_open_loop(f, [0.0], U, 1.5, GAMMA, disturbance, seed=3)
+    assert ok.holds and ok.j_counts == {j: 1 for j in range(1, J + 1)}
+    # 1 + 0.5 cos(1) = 1.27: the slope away from the origin, below the slope 1.5 near it
+    low = check_lemma1_open_loop(f, [0.0], U, 1 + 0.5 * np.cos(1.0), GAMMA, np.full((J, 1), GAMMA))
+    assert not low.holds and low.worst_ratio > 1
+    again = check_lemma1_open_loop(f, [0.0], U, 1.5, GAMMA, disturbance, seed=3)
+    np.testing.assert_array_equal(ok.value, again.value)
+
+
+def test_lemma1_open_loop_arguments():
+    f = lambda x, u: x + u  # noqa: E731
+    U = np.zeros((3, 1))
+    with pytest.raises(ValueError, match="Lemma 1 does not apply"):
+        check_lemma1_open_loop(f, [0.0], U, 1.0, GAMMA, np.full((3, 1), 2 * GAMMA))
+    with pytest.raises(ValueError, match="seed"):
+        check_lemma1_open_loop(f, [0.0], U, 1.0, GAMMA, lambda rng, k, x: np.zeros(1))
+    with pytest.raises(ValueError, match="disturbance must have shape"):
+        check_lemma1_open_loop(f, [0.0], U, 1.0, GAMMA, np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="L_f must be positive"):
+        check_lemma1_open_loop(f, [0.0], U, 0.0, GAMMA, np.zeros((3, 1)))
+    with pytest.raises(TypeError, match="f must be callable"):
+        check_lemma1_open_loop(None, [0.0], U, 1.0, GAMMA, np.zeros((3, 1)))
+
+
+def test_other_checks_record_j(disturbed, nominal):
+    exact = [theory.prediction_error_bound(A_SC, j, GAMMA) for j in range(1, N + 1)]
+    assert check_feasibility_bound(disturbed, exact).j_counts == {1: 3, 2: 3, 3: 3, 4: 2}
+    assert check_lemma3(nominal, J, [7.0] * N, LBAR).j_counts == {1: 3, 2: 3, 3: 3, 4: 2}
 
 
 def test_lemma1_arguments():
@@ -173,6 +251,16 @@ def test_bound_check_by_hand():
     assert BoundCheck(k=[1], value=[1.0], bound=[0.0]).worst_ratio == math.inf
     empty = BoundCheck(k=np.array([], dtype=int), value=[], bound=[])
     assert empty.holds and math.isnan(empty.worst_ratio)
+
+
+def test_bound_check_j_values():
+    c = BoundCheck(k=[3, 4, 5], value=[0.0] * 3, bound=[1.0] * 3, j_values=[1, 2, 1])
+    assert c.j_counts == {1: 2, 2: 1} and c.j_values.dtype.kind == "i"
+    assert BoundCheck(k=[1], value=[0.0], bound=[1.0]).j_counts == {}
+    with pytest.raises(ValueError, match="j_values must have the length of k"):
+        BoundCheck(k=[1, 2], value=[0.0] * 2, bound=[1.0] * 2, j_values=[1])
+    with pytest.raises(ValueError, match="j_values must be a 1-D array of integer steps"):
+        BoundCheck(k=[1], value=[0.0], bound=[1.0], j_values=[1.5])
 
 
 def test_bound_check_validation():

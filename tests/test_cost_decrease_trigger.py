@@ -141,6 +141,32 @@ def test_beyond_the_constants_always_triggers():
     assert violated is True and math.isnan(thr)
 
 
+# ------------------------------------------------------------------ longest interval: delta_i <= N - 1 (Section 3.2)
+
+
+def test_max_interval_forces_a_violation_at_j_equal_to_it():
+    """max_interval = N - 1 = 2 (len(L_Z) = 3): j = 1 free, j = 2 forced whatever the conditions.
+
+    The threshold is still logged at the forced step.
+    """
+    r = rule(max_interval=len(LZ) - 1)
+    st = r.update(vec(2.0), None)
+    assert r.check(st, 1, vec(2.0), vec(0.0), 1.0) == (False, pytest.approx(0.5))
+    violated, thr = r.check(st, 2, vec(2.0), vec(0.0), 2.0)
+    assert violated is True and thr == pytest.approx(0.5 * 8 / 2)  # budget sigma (4 + 4), L_Z1 = 2
+    # default: no forced violation inside the constants (the loop forces the update when the plan runs out)
+    d = rule()
+    st = d.update(vec(2.0), None)
+    assert d.max_interval is None
+    assert [d.check(st, j, vec(2.0), vec(0.0), float(j))[0] for j in (1, 2, 3)] == [False, False, False]
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.0, True])
+def test_bad_max_interval_raises(bad):
+    with pytest.raises((TypeError, ValueError), match="max_interval"):
+        rule(max_interval=bad)
+
+
 def test_zero_error_never_violates_away_from_origin():
     r = rule()
     st = r.update(vec(1.0), None)
@@ -244,6 +270,23 @@ def test_nominal_run_never_triggers_early(setup):
     assert len(checks) == 3 * (N - 1)
     for k, j, a_ok, b_ok, fired in checks:
         assert a_ok and b_ok and not fired
+
+
+def test_nominal_run_inter_event_times_default_N_thesis_N_minus_1(setup):
+    """Default: the plan's N inputs are used up, delta_i = N. max_interval = N - 1: delta_i = N - 1 (Section 3.2)."""
+    mpc, trig = setup
+    thesis = CostDecreaseTrigger(L_Z=trig.L_Z, stage_lower=trig.stage_lower, sigma=trig.sigma, states="measured",
+                                 max_interval=N - 1)
+    mpc.reset()
+    default = simulate(plant, mpc.controller(), trig, X0, 3 * N)
+    mpc.reset()
+    capped = simulate(plant, mpc.controller(), thesis, X0, 3 * N)
+    assert default.inter_event_times.max() == N
+    np.testing.assert_array_equal(capped.inter_event_times, [N - 1] * 3)
+    np.testing.assert_array_equal(capped.trigger_instants, [0, N - 1, 2 * (N - 1), 3 * (N - 1)])
+    # the forced steps still log the rule's threshold (the default's forced steps, j = N, log nan)
+    assert np.all(np.isfinite(capped.thresholds[capped.trigger_instants[1:]]))
+    assert np.all(np.isnan(default.thresholds[default.trigger_instants]))
 
 
 def test_disturbed_run_triggers_earlier_and_obeys_the_rule(setup):

@@ -1,4 +1,5 @@
-"""Tests of etmpc.feasible: the shifted sequence (3.7) and its cost J^-_N (Lemma 3)."""
+"""Tests of etmpc.feasible: the shifted sequence (3.7) and its cost J^-_N (Lemma 3); and of the
+smallest terminal level for which the OCP is feasible (etmpc.analysis.terminal_set)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from etmpc import QuadraticStageCost, QuadraticTerminalCost
 from etmpc import FeasibleSequence, feasible_sequence
 from etmpc import NMPCSettings, NonlinearMPC
 from etmpc import terminal_ingredients
+from etmpc import LevelBracket, reach_bound, smallest_feasible_level
 
 A = np.array([[1.0, 0.1], [0.0, 1.0]])
 B = np.array([[0.005], [0.1]])
@@ -162,3 +164,74 @@ def test_lemma3_bound_with_error(terminal, solution, m, e):
         assert lhs <= rhs + 1e-7 * solution.cost
         worst = max(worst, (lhs + spent) / (lz * e))
     assert worst <= 1.0
+
+
+# ------------------------------------------------------------------ the smallest feasible terminal level
+# x+ = x + u, |u| <= ubar, N steps from x0: |x_N| >= |x0| - N ubar (reach_bound(N, 1, ubar)), so the OCP
+# with the terminal set {x_N^2 <= c} is feasible iff c >= (|x0| - N ubar)^2.
+
+X0_INT, N_INT, UBAR = 5.0, 3, 1.0
+C_STAR = (X0_INT - reach_bound(N_INT, 1.0, UBAR)) ** 2  # = 4
+
+
+def test_reach_bound_closed_form():
+    assert reach_bound(N_INT, 1.0, UBAR) == 3.0
+    assert reach_bound(20, 0.1, 2.0) == pytest.approx(4.0)  # Example 2 (Section 3.6.2)
+    assert reach_bound(5, 0.1, 0.0) == 0.0
+    with pytest.raises(ValueError, match="dt"):
+        reach_bound(5, 0.0, 1.0)
+    with pytest.raises(ValueError, match="N"):
+        reach_bound(0, 0.1, 1.0)
+
+
+def test_smallest_feasible_level_closed_form_integrator():
+    calls = []
+
+    def solve(c):
+        calls.append(c)
+        return np.sqrt(c) >= X0_INT - N_INT * UBAR
+
+    b = smallest_feasible_level(solve, 0.0, 100.0, rtol=1e-6)
+    assert isinstance(b, LevelBracket)
+    assert b.infeasible < C_STAR <= b.feasible
+    assert b.feasible - b.infeasible <= 1e-6 * b.feasible
+    assert [c for c, _ in b.history] == calls
+    assert b.history[0] == (100.0, True) and b.history[1] == (0.0, False)
+    assert b.rtol == 1e-6
+
+
+def test_smallest_feasible_level_nmpc_integrator():
+    """The same answer from real OCP solves: NonlinearMPC raises SolveError where the terminal set is out of reach."""
+    mpc = NonlinearMPC(lambda x, u: x + u, 1, 1, N_INT, QuadraticStageCost(np.eye(1), np.eye(1)),
+                       QuadraticTerminalCost(np.eye(1)), u_bounds=(-UBAR, UBAR),
+                       terminal_set=QuadraticTerminalCost(np.eye(1)), terminal_level=100.0)
+
+    def solve(c):
+        mpc.reset()
+        return mpc.solve(np.array([X0_INT]), terminal_level=c)   # a Solution, or SolveError
+
+    b = smallest_feasible_level(solve, 0.0, 10.0, rtol=1e-3)
+    assert b.infeasible < C_STAR <= b.feasible
+    assert b.feasible - b.infeasible <= 1e-3 * b.feasible
+    assert any(not ok for _, ok in b.history[2:]) and any(ok for _, ok in b.history[2:])
+
+
+def test_smallest_feasible_level_needs_a_bracket():
+    with pytest.raises(ValueError, match="infeasible at hi"):
+        smallest_feasible_level(lambda c: c >= 20.0, 0.0, 10.0)
+    with pytest.raises(ValueError, match="feasible at lo"):
+        smallest_feasible_level(lambda c: c >= 1.0, 2.0, 10.0)
+    with pytest.raises(ValueError, match="lo < hi"):
+        smallest_feasible_level(lambda c: True, 3.0, 3.0)
+    with pytest.raises(ValueError, match="rtol"):
+        smallest_feasible_level(lambda c: c >= 1.0, 0.0, 3.0, rtol=0.0)
+    with pytest.raises(TypeError, match="solve must be callable"):
+        smallest_feasible_level(1.0, 0.0, 3.0)
+
+
+def test_smallest_feasible_level_lets_other_errors_through():
+    def solve(c):
+        raise RuntimeError("not a solver failure")
+
+    with pytest.raises(RuntimeError, match="not a solver failure"):
+        smallest_feasible_level(solve, 0.0, 1.0)

@@ -1,8 +1,10 @@
-"""Tests of etmpc.terminal: h, V, alpha, alpha_v of Assumptions 3-5.
+"""Tests of etmpc.terminal and etmpc.terminal_set: h, V, alpha, alpha_v of Assumptions 3-5.
 
 On the manipulator the levels are sampled estimates; an independent fresh
 sample (another seed) of ``{V <= alpha}`` measures how often (3.6) and
 ``f(x, h(x)) in X_f`` actually hold. The fractions are printed (``pytest -s``).
+The exact box levels and the optimised maxima are checked against closed
+forms (a linear ``f``, quadratic functions on an ellipsoid).
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ import pytest
 from etmpc import QuadraticStageCost, QuadraticTerminalCost
 from etmpc import dlqr
 from etmpc import ManipulatorParams, manipulator_dynamics, rk4
-from etmpc import TerminalIngredients, sample_ellipsoid, terminal_ingredients
+from etmpc import TerminalIngredients, check_terminal, sample_ellipsoid, terminal_ingredients
+from etmpc import EllipsoidMax, TerminalOptimisation, box_level, ellipsoid_extent, maximise_on_ellipsoid
 
 # ------------------------------------------------------------------ sample_ellipsoid
 
@@ -162,3 +165,188 @@ def test_manipulator_fresh_sample(manip):
     assert succ.max() <= 1.05 * ti.alpha_v
     # ... and every successor stays inside X_f^n, which is what feasibility (3.10)-(3.11) uses
     assert succ.max() <= ti.alpha
+
+
+# ------------------------------------------------------------------ exact box levels (ellipsoid in a box)
+
+
+P_BOX = np.array([[4.0, 1.0, 0.0], [1.0, 2.0, 0.3], [0.0, 0.3, 0.5]])
+
+
+def test_ellipsoid_extent_is_attained_and_not_exceeded():
+    """max |c'x| on {x'Px <= c} is sqrt(c c'P^-1 c), attained at x* = sqrt(c) P^-1 c' / sqrt(c'P^-1 c)."""
+    level = 2.5
+    C = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.3, -1.0, 2.0]])
+    ext = ellipsoid_extent(P_BOX, level, C)
+    Pi = np.linalg.inv(P_BOX)
+    for c, e in zip(C, ext):
+        x_star = np.sqrt(level) * Pi @ c / np.sqrt(c @ Pi @ c)
+        assert x_star @ P_BOX @ x_star == pytest.approx(level, rel=1e-12)
+        assert abs(c @ x_star) == pytest.approx(e, rel=1e-12)
+    X = sample_ellipsoid(P_BOX, level, 5000, seed=3)
+    assert np.all(np.abs(X @ C.T) <= ext * (1 + 1e-12))
+    np.testing.assert_allclose(ellipsoid_extent(P_BOX, level), np.sqrt(level * np.diag(Pi)), rtol=1e-13)
+
+
+def test_box_level_state_and_input_boxes():
+    xbar = np.array([1.0, 0.5, 2.0])
+    c = box_level(P_BOX, xbar)
+    Pi = np.linalg.inv(P_BOX)
+    assert c == pytest.approx(np.min(xbar**2 / np.diag(Pi)), rel=1e-13)
+    # at that level the ellipsoid touches the box, and not before
+    ext = ellipsoid_extent(P_BOX, c)
+    assert np.all(ext <= xbar * (1 + 1e-12)) and np.any(np.isclose(ext, xbar, rtol=1e-12))
+    assert np.any(ellipsoid_extent(P_BOX, 1.001 * c) > xbar)
+    K = np.array([[-1.0, 0.5, 0.2], [0.0, 2.0, -1.0]])
+    cu = box_level(P_BOX, [3.0, np.inf], K)  # the second input unbounded
+    assert cu == pytest.approx(9.0 / (K[0] @ Pi @ K[0]), rel=1e-13)
+    assert box_level(P_BOX, np.inf) == np.inf
+    assert box_level(P_BOX, 1.0) == pytest.approx(1.0 / np.diag(Pi).max())  # a scalar bound for every row
+
+
+@pytest.mark.parametrize("bound", [0.0, -1.0, [1.0, float("nan"), 1.0]])
+def test_box_level_rejects_non_positive_bounds(bound):
+    with pytest.raises(ValueError, match="bound must be positive"):
+        box_level(P_BOX, bound)
+
+
+def test_box_level_validates_P_and_C():
+    with pytest.raises(ValueError):
+        box_level(-np.eye(2), 1.0)
+    with pytest.raises(ValueError, match="C must have shape"):
+        box_level(np.eye(2), 1.0, np.ones((1, 3)))
+
+
+# ------------------------------------------------------------------ maximisation over the ellipsoid
+
+
+def test_maximise_on_ellipsoid_quadratic_form_closed_form():
+    """max x'Mx on {x'Px <= c} = c lambda_max(P^-1/2 M P^-1/2); the samples alone fall short in 6-D."""
+    rng = np.random.default_rng(0)
+    G = rng.normal(size=(6, 6))
+    P = G @ G.T + 6 * np.eye(6)
+    v = rng.normal(size=6)
+    M = np.eye(6) + 20 * np.outer(v, v) / (v @ v)  # one dominant direction
+    w, E = np.linalg.eigh(P)
+    Pih = E @ np.diag(w**-0.5) @ E.T
+    exact = 3.0 * np.linalg.eigvalsh(Pih @ M @ Pih).max()
+    for boundary in (False, True):
+        r = maximise_on_ellipsoid(lambda x: x @ M @ x, P, 3.0, boundary=boundary, n_samples=300, seed=1)
+        assert isinstance(r, EllipsoidMax) and r.boundary is boundary
+        assert r.value == pytest.approx(exact, rel=1e-7)
+        assert r.value <= exact * (1 + 1e-12)       # attained: never above the true maximum
+        assert r.sampled < 0.99 * exact              # what sampling alone reports
+        assert r.gain == pytest.approx(r.value - r.sampled) and r.gain > 0
+        assert r.x @ P @ r.x <= 3.0 * (1 + 1e-12)
+        assert r.x @ M @ r.x == pytest.approx(r.value)
+
+
+def test_maximise_on_ellipsoid_interior_maximum_and_r_min():
+    """-||x - x_c||^2 with x_c inside: the maximum 0 is interior; the boundary search cannot reach it."""
+    P = np.diag([1.0, 4.0])
+    xc = np.array([0.3, 0.1])
+    inside = maximise_on_ellipsoid(lambda x: -float((x - xc) @ (x - xc)), P, 1.0, n_samples=200)
+    assert inside.value == pytest.approx(0.0, abs=1e-10)
+    np.testing.assert_allclose(inside.x, xc, atol=1e-5)
+    on = maximise_on_ellipsoid(lambda x: -float((x - xc) @ (x - xc)), P, 1.0, boundary=True, n_samples=200)
+    assert on.value < -0.1 and on.x @ P @ on.x == pytest.approx(1.0)
+    # r_min leaves out {x'Px < r_min^2 level}: the origin's value 0 of -||x||^2 is not reached
+    away = maximise_on_ellipsoid(lambda x: -float(x @ x), P, 1.0, r_min=0.5, n_samples=200)
+    assert away.value == pytest.approx(-0.25 / 4.0, rel=1e-6)  # closest point of {x'Px = 1/4}: (0, 1/4)
+    with pytest.raises(ValueError, match="r_min"):
+        maximise_on_ellipsoid(lambda x: 0.0, P, 1.0, r_min=1.0)
+    with pytest.raises(ValueError, match="level"):
+        maximise_on_ellipsoid(lambda x: 0.0, P, 0.0)
+    with pytest.raises(ValueError, match="not finite"):
+        maximise_on_ellipsoid(lambda x: float("nan"), P, 1.0, n_samples=5)
+
+
+def test_linear_system_optimised_ingredients_closed_form():
+    """f linear: V(f(x,Kx)) = x'Acl'P Acl x, (3.6) = -(kappa-1) x'(Q+K'RK)x, ||Acl x|| / ||x|| <= ||Acl||."""
+    kappa = 2.0
+    stage = QuadraticStageCost(Q_LIN, R_LIN)
+    ti = terminal_ingredients(lambda x, u: A_LIN @ x + B_LIN @ u, A_LIN, B_LIN, Q_LIN, R_LIN, stage,
+                              kappa=kappa, alpha_max=50.0, n_samples=300, optimise=True)
+    o = ti.optimisation
+    assert isinstance(o, TerminalOptimisation)
+    assert ti.alpha == o.alpha_sampled == 50.0 and ti.alpha_constraint == np.inf
+    Acl = A_LIN + B_LIN @ ti.K
+    w, E = np.linalg.eigh(ti.P)
+    Pih = E @ np.diag(w**-0.5) @ E.T
+    alpha_v = ti.alpha * np.linalg.eigvalsh(Pih @ Acl.T @ ti.P @ Acl @ Pih).max()
+    assert ti.alpha_v == pytest.approx(alpha_v, rel=1e-8) and o.successor.value == ti.alpha_v
+    assert o.alpha_v_sampled <= alpha_v * (1 + 1e-12) and o.successor.sampled <= o.successor.value
+    lam = np.linalg.eigvalsh(Pih @ (Q_LIN + ti.K.T @ R_LIN @ ti.K) @ Pih).min()
+    assert o.decrease.value == pytest.approx(-(kappa - 1) * ti.alpha * lam, rel=1e-7)
+    assert o.decrease_margin == pytest.approx((kappa - 1) * ti.alpha * lam, rel=1e-7)
+    assert o.decrease_ratio.value == pytest.approx(-(kappa - 1) * lam, rel=1e-7)
+    assert ti.L_fh == pytest.approx(np.linalg.norm(Acl, 2), rel=1e-8) and o.gain.value == ti.L_fh
+    assert o.L_fh_sampled <= ti.L_fh * (1 + 1e-12)
+    # the default construction is unchanged: no optimisation attached
+    plain = terminal_ingredients(lambda x, u: A_LIN @ x + B_LIN @ u, A_LIN, B_LIN, Q_LIN, R_LIN, stage,
+                                 kappa=kappa, alpha_max=50.0, n_samples=300)
+    assert plain.optimisation is None and plain.alpha_v == o.alpha_v_sampled and plain.L_fh == o.L_fh_sampled
+
+
+def test_linear_system_exact_input_and_state_levels():
+    """With box bounds the constraint part of alpha is exact: alpha = ubar^2 / (K P^-1 K')."""
+    stage = QuadraticStageCost(Q_LIN, R_LIN)
+    lin = (lambda x, u: A_LIN @ x + B_LIN @ u, A_LIN, B_LIN, Q_LIN, R_LIN, stage)
+    ti = terminal_ingredients(*lin, u_bound=1.0, n_samples=200)
+    exact = 1.0 / (ti.K @ np.linalg.solve(ti.P, ti.K.T)).item()
+    assert ti.alpha == ti.alpha_constraint == pytest.approx(exact, rel=1e-14)
+    assert np.all(ellipsoid_extent(ti.P, ti.alpha, ti.K) <= 1.0 + 1e-12)
+    both = terminal_ingredients(*lin, u_bound=1.0, x_bound=[0.5, 10.0], n_samples=200)
+    assert both.alpha == pytest.approx(min(exact, 0.25 / np.linalg.inv(both.P)[0, 0]), rel=1e-14)
+    # the sampled path reaches the exact level only from below
+    sampled = terminal_ingredients(*lin, u_ok=lambda u: bool(np.all(np.abs(u) <= 1.0)), n_samples=200)
+    assert sampled.alpha <= exact and sampled.alpha_constraint == np.inf
+
+
+def test_manipulator_optimised_against_sampled(manip):
+    """dt = 0.05: the optimised alpha_v and L_fh are >= the sampled ones; (3.6) has a margin at the worst point."""
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 2)
+    fx = F_M(x, u)
+    A = np.asarray(ca.Function("A", [x, u], [ca.jacobian(fx, x)])(np.zeros(4), np.zeros(2)))
+    B = np.asarray(ca.Function("B", [x, u], [ca.jacobian(fx, u)])(np.zeros(4), np.zeros(2)))
+    ti = terminal_ingredients(F_M, A, B, Q_M, R_M, STAGE_M, u_bound=40.0, x_bound=np.pi, n_samples=300,
+                              optimise=True)
+    o = ti.optimisation
+    print(f"\nmanipulator (dt = {DT}): alpha = {ti.alpha:.4g} (sampled {o.alpha_sampled:.4g}, box "
+          f"{ti.alpha_constraint:.4g}); alpha_v optimised {o.successor.value:.5g} vs sampled {o.alpha_v_sampled:.5g}; "
+          f"(3.6) margin at the worst boundary point {o.decrease_margin:.3g}; L_fh {ti.L_fh:.4g} vs "
+          f"sampled {o.L_fh_sampled:.4g}")
+    assert ti.alpha <= ti.alpha_constraint and ti.alpha <= o.alpha_sampled
+    assert o.decrease_ratio.value <= 0 and o.decrease_margin >= 0
+    assert ti.alpha_v >= o.alpha_v_sampled and ti.alpha_v == max(o.alpha_v_sampled, o.successor.value)
+    assert ti.alpha_v < ti.alpha
+    # near the origin ||f(x,Kx)|| / ||x|| tends to ||A + BK||: the optimised L_fh finds at least that
+    assert ti.L_fh >= np.linalg.norm(A + B @ ti.K, 2) * (1 - 1e-6)
+    # the worst points are where they say, and the same call gives the same numbers
+    assert ti.V(o.successor.x) <= ti.alpha * (1 + 1e-12)
+    assert ti.V(F_M(o.successor.x, ti.h(o.successor.x))) == pytest.approx(o.successor.value, rel=1e-12)
+    again = terminal_ingredients(F_M, A, B, Q_M, R_M, STAGE_M, u_bound=40.0, x_bound=np.pi, n_samples=300,
+                                 optimise=True)
+    assert again.alpha == ti.alpha and again.alpha_v == ti.alpha_v
+
+
+def test_manipulator_optimised_alpha_passes_the_fresh_sample(manip):
+    """The sampled alpha fails (3.6) at some fresh samples (test above); the optimised check lowers it.
+
+    After that no fresh sample violates (3.6) or leaves X_f.
+    """
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 2)
+    fx = F_M(x, u)
+    A = np.asarray(ca.Function("A", [x, u], [ca.jacobian(fx, x)])(np.zeros(4), np.zeros(2)))
+    B = np.asarray(ca.Function("B", [x, u], [ca.jacobian(fx, u)])(np.zeros(4), np.zeros(2)))
+    ti = terminal_ingredients(F_M, A, B, Q_M, R_M, STAGE_M, u_ok=lambda v: bool(np.all(np.abs(v) <= 40.0)),
+                              n_samples=300, optimise=True)
+    o = ti.optimisation
+    assert o.alpha_sampled == pytest.approx(manip.alpha, rel=1e-12)  # the same sampled bisection first
+    assert ti.alpha < 0.95 * o.alpha_sampled                         # then lowered by the optimised check
+    assert o.decrease_ratio.value <= 0
+    chk = check_terminal(ti, F_M, STAGE_M, n_samples=2000, seed=11)
+    print(f"\noptimised: alpha = {ti.alpha:.4g} (sampled {o.alpha_sampled:.4g}), alpha_v = {ti.alpha_v:.4g}; "
+          f"fresh sample: (3.6) {chk.decrease_fraction:.2%}, f(x,h(x)) in X_f {chk.invariance_fraction:.2%}, "
+          f"max V(f)/alpha_v = {chk.worst_level_ratio:.4f}")
+    assert chk.decrease_fraction == 1.0 and chk.invariance_fraction == 1.0 and chk.worst_level_ratio <= 1.0

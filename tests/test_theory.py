@@ -143,6 +143,22 @@ def test_event_threshold_scale_invariant():
     assert theory.event_threshold(g, 0.5) == pytest.approx(theory.event_threshold(EX_GAINS, 0.5), rel=1e-9)
 
 
+@pytest.mark.parametrize("form", ["printed", "corrected"])
+def test_both_forms_of_2_16_are_dimensionless(form):
+    # the printed form is not ruled out by dimensions (the docstring used to say so): a change of
+    # the units of P (c P, c Q~; a state scaling x = t z scales both by t^2) and of the input
+    # (B -> t B, K -> K / t) leaves both forms unchanged; only the derivation from (2.8) decides
+    mu0 = theory.event_threshold(EX_GAINS, EX.sigma, form)
+    t, c = 7.0, 1e-4
+    g = theory.lti_iss_gains(EX.A, t * EX.B, EX_K / t, c * EX_P, c * EX_QT)
+    assert theory.event_threshold(g, EX.sigma, form) == pytest.approx(mu0, rel=1e-9)
+    # and the corrected form is the root of (2.8) solved for ||e|| / ||x||
+    if form == "corrected":
+        assert mu0 == pytest.approx(math.sqrt(EX.sigma * EX_GAINS.alpha / EX_GAINS.gamma), rel=1e-12)
+    else:
+        assert mu0 == pytest.approx(EX.sigma * EX_GAINS.alpha / EX_GAINS.gamma, rel=1e-12)
+
+
 # --------------------------------------------------------------- ISS inequality (2.15)
 
 
@@ -522,6 +538,24 @@ def test_k_triple_star_trivial_when_xi_large():
         theory.k_triple_star(c, 0.0)
 
 
+def test_k_triple_star_as_printed():
+    # (2.33) as printed: min{k >= 1 : 1 - xi k >= w_printed(k)}, the first k with the printed bound
+    # below the line. On the scalar loop the printed bound (2.31) is 0, 2.25, 7.56, ... so no k >= 1
+    # satisfies it; the corrected k*** = 2 is the observed minimum inter-event time.
+    c = theory.assumption1_lti(A1.A, A1.B, A1_K, A1_P)
+    xi = 0.4
+    w = [theory.lyapunov_bound(c, k, "printed") for k in range(1, 6)]
+    assert all(1 - xi * k < wk for k, wk in zip(range(1, 6), w))
+    assert theory.k_triple_star(c, xi, form="printed") is None
+    assert theory.k_triple_star(c, xi, form="corrected") == 2
+    # where the printed bound starts below the line, the printed form is 1: trivial
+    slow = theory.assumption1_lti([[0.5]], [[1.0]], [[-0.01]], [[1.0]])
+    assert theory.lyapunov_bound(slow, 1, "printed") < 1 - xi
+    assert theory.k_triple_star(slow, xi, form="printed") == 1
+    with pytest.raises(ValueError, match="form"):
+        theory.k_triple_star(c, xi, form="as printed")
+
+
 @pytest.mark.parametrize("xi", [0.05, 0.3, 0.6, 0.79])
 @pytest.mark.parametrize("x0", [1.0, -3.0])
 def test_lyapunov_line_trigger_never_fires_before_k_triple_star(xi, x0):
@@ -619,6 +653,29 @@ def test_first_step_error_ratio_range(system):
         assert min(ks) == 1 and max(ks) > 1
         assert all(theory.k_star(A, B, K, x, hi * 1.01) > 1 for x in unit_vectors(15, 2, 50))
         assert all(theory.k_star(A, B, K, x, lo * 0.99) == 1 for x in unit_vectors(16, 2, 50))
+
+
+@pytest.mark.parametrize("system", ["slow", "ex", "sc"])
+def test_self_trigger_first_step_range_equals_event_range(system):
+    # (2.23) <=> (2.16) at the first step: the range from C of (2.22) is the range from (A, B, K)
+    A, B, K = {"slow": (SLOW_A, SLOW_B, SLOW_K), "ex": (EX.A, EX.B, EX_K), "sc": (SC_A, SC_B, SC_K)}[system]
+    lo, hi = theory.first_step_error_ratio_range(A, B, K)
+    lo_c, hi_c = theory.self_trigger_first_step_range(theory.self_trigger_matrix(A, B, K))
+    assert lo_c == pytest.approx(lo, rel=1e-9)
+    assert hi_c == hi or hi_c == pytest.approx(hi, rel=1e-9)
+    if system == "sc":   # scalar: one ratio, |1 - a - bk| / |a + bk|
+        acl = float(SC_A[0, 0] + SC_B[0, 0] * SC_K[0, 0])
+        assert lo == pytest.approx(abs(1 - acl) / abs(acl)) and hi == pytest.approx(lo)
+
+
+def test_self_trigger_first_step_range_hypothesis_of_prop2():
+    # k** > 1 for all x_i iff mu >= the maximum of the range (slow loop: finite)
+    C = theory.self_trigger_matrix(SLOW_A, SLOW_B, SLOW_K)
+    _, hi = theory.self_trigger_first_step_range(C)
+    assert all(theory.k_double_star(C, x, hi * 1.001) > 1 for x in unit_vectors(17, 2, 50))
+    assert min(theory.k_double_star(C, x, hi * 0.9) for x in unit_vectors(18, 2, 400)) == 1
+    with pytest.raises(ValueError, match="2n"):
+        theory.self_trigger_first_step_range(np.eye(3))
 
 
 @pytest.mark.parametrize("sigma", [0, 1, -0.1, 1.5, float("nan"), float("inf")])

@@ -6,6 +6,7 @@ lemmas along runs.
 from . import sets
 from . import lipschitz
 from . import terminal
+from . import terminal_set
 from . import feasible
 from . import estimates
 from . import checks
@@ -16,6 +17,7 @@ from . import seeds
 from .sets import *  # noqa: F401,F403
 from .lipschitz import *  # noqa: F401,F403
 from .terminal import *  # noqa: F401,F403
+from .terminal_set import *  # noqa: F401,F403
 from .feasible import *  # noqa: F401,F403
 from .estimates import *  # noqa: F401,F403
 from .checks import *  # noqa: F401,F403
@@ -28,6 +30,7 @@ __all__ = [
     *sets.__all__,
     *lipschitz.__all__,
     *terminal.__all__,
+    *terminal_set.__all__,
     *feasible.__all__,
     *estimates.__all__,
     *checks.__all__,

@@ -3,6 +3,14 @@
 Each function takes a :class:`~etmpc.simulate.ClosedLoopResult` and the
 constants, and returns the margins at every step where the bound applies, so a
 notebook can print the worst one. A negative margin means the bound was violated.
+
+A bound indexed by ``j = k - k_i`` (the steps since the last evaluation) is only
+exercised at the ``j`` that occur: a run that re-solves at every step has only
+``j = 1``, where Lemma 1 reads ``e <= gamma`` and cannot fail. Each
+:class:`BoundCheck` therefore records the ``j`` of its steps
+(:attr:`BoundCheck.j_values`, :attr:`BoundCheck.j_counts`), and
+:func:`check_lemma1_open_loop` applies a plan open loop for ``J`` steps, so
+that ``j = 1..J`` are all checked.
 """
 
 from __future__ import annotations
@@ -12,13 +20,14 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
-from .._validation import as_array, as_vector, check_callable, check_choice, positive_scalar
+from .._validation import (as_array, as_matrix, as_vector, check_callable, check_choice, positive_int,
+                           positive_scalar)
 from ..theory.ch03 import prediction_error_bound
 
 if TYPE_CHECKING:  # results come from the loop above; only their attributes are used
     from ..simulate.result import ClosedLoopResult
 
-__all__ = ["BoundCheck", "check_feasibility_bound", "check_lemma1", "check_lemma3"]
+__all__ = ["BoundCheck", "check_feasibility_bound", "check_lemma1", "check_lemma1_open_loop", "check_lemma3"]
 
 
 @dataclass(frozen=True)
@@ -33,24 +42,40 @@ class BoundCheck:
         The quantity and its bound (``p`` may be 0: nothing to check).
     rtol : float
         Relative tolerance of :attr:`holds` (> 0).
+    j_values : (p,) int ndarray or None
+        The steps ``j = k - k_i`` since the last evaluation at each checked
+        step (``None`` where not recorded).
     """
 
     k: np.ndarray
     value: np.ndarray
     bound: np.ndarray
     rtol: float = 1e-6
+    j_values: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        k = np.asarray(self.k)
-        if k.ndim != 1 or not (k.size == 0 or np.issubdtype(k.dtype, np.integer)):
-            raise ValueError(f"k must be a 1-D array of integer steps, got {k.dtype} of shape {k.shape}")
+        k = _steps_array("k", self.k)
         value, bound = (as_array(nm, v, 1, allow_empty=True, finite=False)
                         for nm, v in (("value", self.value), ("bound", self.bound)))
         if not (value.shape == bound.shape == k.shape):
             raise ValueError(f"k, value and bound must have one length, got {k.shape}, {value.shape}, {bound.shape}")
-        for name, arr in (("k", k.astype(int)), ("value", value), ("bound", bound),
-                          ("rtol", positive_scalar("rtol", self.rtol))):
+        j = None if self.j_values is None else _steps_array("j_values", self.j_values)
+        if j is not None and j.shape != k.shape:
+            raise ValueError(f"j_values must have the length of k, got {j.shape} and {k.shape}")
+        for name, arr in (("k", k), ("value", value), ("bound", bound),
+                          ("rtol", positive_scalar("rtol", self.rtol)), ("j_values", j)):
             object.__setattr__(self, name, arr)
+
+    @property
+    def j_counts(self) -> dict[int, int]:
+        """How many checked steps had each ``j`` (``{}`` if ``j_values`` was not recorded).
+
+        ``{1: p}`` means the bound was only exercised one step after an evaluation.
+        """
+        if self.j_values is None:
+            return {}
+        js, counts = np.unique(self.j_values, return_counts=True)
+        return {int(j): int(c) for j, c in zip(js, counts)}
 
     @property
     def margin(self) -> np.ndarray:
@@ -79,22 +104,98 @@ class BoundCheck:
         return float("nan") if np.all(np.isnan(ratio)) else float(np.nanmax(ratio))
 
 
+def _steps_array(name: str, value) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.ndim != 1 or not (arr.size == 0 or np.issubdtype(arr.dtype, np.integer)):
+        raise ValueError(f"{name} must be a 1-D array of integer steps, got {arr.dtype} of shape {arr.shape}")
+    return arr.astype(int)
+
+
 def _steps(result: ClosedLoopResult):
     j = result.steps_since_update
     ks = np.arange(1, result.steps)
     return ks, j[1:]
 
 
-def check_lemma1(result: ClosedLoopResult, L_f: float, gamma: float) -> BoundCheck:
+def _lemma1(k: np.ndarray, j: np.ndarray, errors: np.ndarray, L_f: float, gamma: float) -> BoundCheck:
+    bound = np.array([prediction_error_bound(L_f, int(jj), gamma) for jj in j])
+    return BoundCheck(k=k, value=errors, bound=bound, j_values=j)
+
+
+def check_lemma1(result: ClosedLoopResult, L_f: float, gamma: float, *, min_j: int = 1) -> BoundCheck:
     """Lemma 1: ``||x^(k_i+j | k_i) - x_{k_i+j}|| <= (L_f^j - 1)/(L_f - 1) gamma`` at every step.
 
     ``j = k - k_i`` steps after the last evaluation ``k_i``; the bound is
     :func:`~etmpc.theory.prediction_error_bound` (``L_f > 0``, ``gamma >= 0``).
+    At ``j = 1`` the bound is ``gamma`` whatever ``L_f``: only ``j >= 2`` tests
+    ``L_f``. ``min_j`` keeps the steps with ``j >= min_j`` (``min_j=2``: the
+    steps where ``L_f`` enters); :attr:`BoundCheck.j_counts` says which ``j``
+    occurred.
     """
     L_f, gamma = positive_scalar("L_f", L_f), positive_scalar("gamma", gamma, allow_zero=True)
     ks, js = _steps(result)
-    bound = np.array([prediction_error_bound(L_f, int(j), gamma) for j in js])
-    return BoundCheck(k=ks, value=result.error_norms[ks], bound=bound)
+    keep = js >= positive_int("min_j", min_j)
+    return _lemma1(ks[keep], js[keep], result.error_norms[ks[keep]], L_f, gamma)
+
+
+def check_lemma1_open_loop(f: Callable[[np.ndarray, np.ndarray], np.ndarray], x0: np.ndarray, inputs: np.ndarray,
+                           L_f: float, gamma: float, disturbance, *, seed: int | None = None) -> BoundCheck:
+    """Lemma 1 along one open-loop interval of ``J = len(inputs)`` steps, ``j = 1..J``.
+
+    From ``x0 = x_{k_i}`` the plan's inputs ``u_0..u_{J-1}`` are applied to the
+    nominal model, ``x^(j+1) = f(x^(j), u_j)`` (the prediction), and to the
+    disturbed plant, ``x_{j+1} = f(x_j, u_j) + w_j`` with ``||w_j|| <= gamma``;
+    the check compares ``||x^(j) - x_j||`` with ``(L_f^j - 1)/(L_f - 1) gamma``
+    (:func:`~etmpc.theory.prediction_error_bound`) for ``j = 1..J``. Unlike a
+    closed-loop run that re-solves at every step, every ``j`` up to ``J``
+    occurs, so an ``L_f`` below the Lipschitz constant of ``f`` on the states
+    visited can show as a violation.
+
+    Parameters
+    ----------
+    f : callable
+        Nominal model ``f(x, u)`` (numpy).
+    x0 : (n,) array
+    inputs : (J, m) array
+        The plan, e.g. ``mpc.solve(x0).inputs`` (or its first ``J`` rows).
+    L_f, gamma : float
+        ``L_f > 0``, ``gamma >= 0``.
+    disturbance : (J, n) array or callable
+        The ``w_j``, or ``disturbance(rng, j, x) -> w`` as for
+        :func:`etmpc.simulate` (then ``seed`` is required).
+    seed : int, optional
+
+    Returns
+    -------
+    BoundCheck
+        ``k = j_values = 1..J``.
+
+    Raises
+    ------
+    ValueError
+        If some ``||w_j|| > gamma`` (Lemma 1 assumes ``||w|| <= gamma``).
+    """
+    check_callable("f", f)
+    L_f, gamma = positive_scalar("L_f", L_f), positive_scalar("gamma", gamma, allow_zero=True)
+    x = as_vector("x0", x0)
+    U = as_matrix("inputs", inputs)
+    rng = None
+    if callable(disturbance):
+        if seed is None:
+            raise ValueError("pass seed= with a disturbance function: the check must be reproducible")
+        rng = np.random.default_rng(seed)
+    else:
+        W = as_matrix("disturbance", disturbance, (U.shape[0], x.size))
+    xhat, errors = x.copy(), []
+    for j, u in enumerate(U):
+        w = as_vector("disturbance", disturbance(rng, j, x), x.size) if rng is not None else W[j]
+        if np.linalg.norm(w) > gamma * (1 + 1e-12):
+            raise ValueError(f"||w_{j}|| = {np.linalg.norm(w):.6g} > gamma = {gamma:.6g}: Lemma 1 does not apply")
+        xhat = as_vector("f(x, u)", f(xhat, u), x.size)
+        x = as_vector("f(x, u)", f(x, u), x.size) + w
+        errors.append(float(np.linalg.norm(xhat - x)))
+    j = np.arange(1, U.shape[0] + 1)
+    return _lemma1(j, j, np.array(errors), L_f, gamma)
 
 
 def check_feasibility_bound(result: ClosedLoopResult, bounds: Sequence[float]) -> BoundCheck:
@@ -107,7 +208,7 @@ def check_feasibility_bound(result: ClosedLoopResult, bounds: Sequence[float]) -
     ks, js = _steps(result)
     keep = js <= len(bounds)
     ks, js = ks[keep], js[keep]
-    return BoundCheck(k=ks, value=result.error_norms[ks], bound=np.array([bounds[j - 1] for j in js]))
+    return BoundCheck(k=ks, value=result.error_norms[ks], bound=np.array([bounds[j - 1] for j in js]), j_values=js)
 
 
 def check_lemma3(result: ClosedLoopResult, optimal_cost: Callable[[np.ndarray], float], L_Z: Sequence[float],
@@ -141,4 +242,4 @@ def check_lemma3(result: ClosedLoopResult, optimal_cost: Callable[[np.ndarray], 
         z = plan.reference if states == "predicted" else result.x[k_i:]
         lower = sum(stage_lower(float(np.linalg.norm(z[l]))) for l in range(m + 1))
         bounds.append(L_Z[m] * result.error_norms[k] - lower)
-    return BoundCheck(k=ks, value=np.array(values), bound=np.array(bounds))
+    return BoundCheck(k=ks, value=np.array(values), bound=np.array(bounds), j_values=js)

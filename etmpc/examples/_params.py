@@ -56,7 +56,8 @@ def parameters(cls: type[T]) -> type[T]:
     lines = ["", "Parameters", "----------"]
     for f in dataclasses.fields(cls):
         lines.append(f"{f.name} : {f.type}, default ``{f.default!r}``")
-        lines.append(f"    {f.metadata['doc']} *Source:* {f.metadata['source']}")
+        text = f"{f.metadata['doc']} *Source:* {f.metadata['source']}"
+        lines.append("    " + text.replace("|", "\\|"))   # |x_i| is a norm, not an RST substitution
     cls.__doc__ = (cls.__doc__ or "").rstrip() + "\n" + "\n".join("    " + ln if ln else ln for ln in lines) + "\n"
     return cls
 

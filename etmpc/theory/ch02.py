@@ -13,6 +13,7 @@ function                  thesis
 ========================  ============================================
 
 :func:`first_step_error_ratio_range` range of ``||e||/||x||`` one step after an update (Prop. 1)
+:func:`self_trigger_first_step_range` the same range from ``C`` of (2.22) (Prop. 2)
 
 Norms are Euclidean for vectors and induced 2-norms for matrices. No optimal
 control problem is solved here.
@@ -37,6 +38,7 @@ __all__ = [
     "k_double_star",
     "k_star",
     "lti_iss_gains",
+    "self_trigger_first_step_range",
     "self_trigger_matrix",
     "state_closed_form",
 ]
@@ -132,12 +134,18 @@ def event_threshold(gains: ISSGains, sigma: float, form: Form = "corrected") -> 
         In (0, 1).
     form : {"corrected", "printed"}
         ``"printed"`` returns (2.16) as printed, without the square root, which is
-        ``mu_corrected ** 2``: the printed inequality compares ``||e||`` with a
-        quantity that has the units of ``||e||^2 / ||x||``.
+        ``mu_corrected ** 2``.
 
     Notes
     -----
-    Thesis (2.8), (2.10), (2.16).
+    Thesis (2.8), (2.10), (2.16). Dimensions do not decide between the two
+    forms: ``||(A+BK)'PBK||``, ``||K'B'PBK||`` and ``lambda_min(Q)`` all carry
+    the units of ``P``, so both expressions are dimensionless. The derivation
+    does: with ``alpha(r) = a r^2`` and ``gamma(r) = g r^2`` of (2.15), the rule
+    (2.8) reads ``g ||e||^2 <= sigma a ||x||^2``, and taking the square root gives
+    ``||e|| <= sqrt(sigma a / g) ||x||``. The printed expression is
+    ``sigma a / g`` itself, the square of the rule's constant (for ``mu < 1`` a
+    stricter rule than (2.8), so it still stabilises, but it is not (2.8)).
 
     Examples
     --------
@@ -268,19 +276,32 @@ def k_double_star(C, x_i, mu: float, *, k_max: int = 1000) -> int | None:
     return None
 
 
+def _ratio_range(X: np.ndarray, E: np.ndarray) -> tuple[float, float]:
+    """``(min, max)`` of ``||E v|| / ||X v||`` over ``v != 0`` (``E`` nonsingular).
+
+    From the generalised eigenvalues ``lambda`` of ``(X'X, E'E)``, the values of
+    ``||Xv||^2 / ||Ev||^2``: the range is ``[1/sqrt(max lambda), 1/sqrt(min lambda)]``,
+    with the maximum ``inf`` where ``X`` is singular (to rounding).
+    """
+    import scipy.linalg
+
+    lam = scipy.linalg.eigh(X.T @ X, E.T @ E, eigvals_only=True)
+    lam = np.clip(lam, 0.0, None)
+    hi = float("inf") if lam.min() <= 1e-14 * max(1.0, lam.max()) else float(1 / np.sqrt(lam.min()))
+    return float(1 / np.sqrt(lam.max())), hi
+
+
 def first_step_error_ratio_range(A, B, K) -> tuple[float, float]:
     """Range of ``||e(k_i+1)|| / ||x(k_i+1)||`` over all directions of ``x(k_i)``.
 
     One step after an update, ``x = (A+BK)x_i`` and ``e = (I - A - BK)x_i``. The
     event rule (2.16) lets the next step pass (``k* > 1``, Proposition 1) from
-    ``x_i`` iff this ratio is below ``mu``; so ``k* > 1`` for *some* ``x_i`` iff
-    ``mu`` exceeds the minimum, and for *all* ``x_i`` iff it exceeds the maximum.
-    Computed from the generalised eigenvalues of
+    ``x_i`` iff this ratio is at most ``mu``; so ``k* > 1`` for *some* ``x_i`` iff
+    ``mu`` exceeds the minimum, and for *all* ``x_i`` iff it is at least the
+    maximum. Computed from the generalised eigenvalues of
     ``((A+BK)'(A+BK), (I-A-BK)'(I-A-BK))``; the maximum is ``inf`` when
     ``A + BK`` is singular.
     """
-    import scipy.linalg
-
     A, B, K = lti_matrices(A, B, K)
     n = A.shape[0]
     Acl = A + B @ K
@@ -288,7 +309,25 @@ def first_step_error_ratio_range(A, B, K) -> tuple[float, float]:
     if np.linalg.matrix_rank(F) < n:
         raise ValueError("I - A - BK is singular (A + BK has an eigenvalue 1): e(k_i+1) vanishes along some direction "
                          "and the ratio range is not defined by this generalised eigenproblem")
-    lam = scipy.linalg.eigh(Acl.T @ Acl, F.T @ F, eigvals_only=True)
-    lam = np.clip(lam, 0.0, None)
-    hi = float("inf") if lam.min() <= 1e-14 * max(1.0, lam.max()) else float(1 / np.sqrt(lam.min()))
-    return float(1 / np.sqrt(lam.max())), hi
+    return _ratio_range(Acl, F)
+
+
+def self_trigger_first_step_range(C) -> tuple[float, float]:
+    """The range of :func:`first_step_error_ratio_range`, computed from ``C`` of (2.22).
+
+    With ``y_0 = [x(k_i); 0]``, ``y(k_i+1) = C y_0``; the self-trigger (2.23)
+    passes the first step iff ``||C y_0||^2 <= (1 + mu^2) ||I~ C y_0||^2``, i.e.
+    iff ``||e(k_i+1)|| / ||x(k_i+1)|| <= mu`` with ``x(k_i+1) = C_11 x(k_i)`` and
+    ``e(k_i+1) = C_21 x(k_i)``. So ``k** > 1`` for all ``x(k_i)`` (Proposition 2)
+    iff ``mu`` is at least the maximum returned here. That this range equals
+    :func:`first_step_error_ratio_range` is the equivalence of (2.23) and (2.16)
+    at the first step.
+    """
+    C = square_matrix("C", C)
+    if C.shape[0] % 2:
+        raise ValueError(f"C of (2.22) is (2n, 2n), got {C.shape}")
+    n = C.shape[0] // 2
+    X, E = C[:n, :n], C[n:, :n]
+    if np.linalg.matrix_rank(E) < n:
+        raise ValueError("the lower-left block of C (I - A - BK) is singular: the ratio range is not defined")
+    return _ratio_range(X, E)

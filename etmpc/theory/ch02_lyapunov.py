@@ -6,7 +6,7 @@ function                  thesis
 :func:`assumption1_lti`   L, L_1, a, gamma of Assumption 1 (2.25)-(2.28)
 :func:`error_bound`       the bound (2.29), as printed and corrected
 :func:`lyapunov_bound`    the bound (2.31), as printed and corrected
-:func:`k_triple_star`     k*** of (2.33)
+:func:`k_triple_star`     k*** of (2.33), as printed and corrected
 :func:`theta_printed`     Theta of Theorem 2 (2.39), as printed
 :func:`theta_rederived`   Theta from the ISS inequality (2.38)
 :func:`maximize_theta`    the ``eps`` of (2.38) that maximises ``Theta``
@@ -145,22 +145,35 @@ def lyapunov_bound(c: Assumption1Constants, k: int, form: Form = "corrected") ->
 
 def k_triple_star(c: Assumption1Constants, xi: float, *, k_max: int = 1000,
                   form: Form = "corrected") -> int | None:
-    """Guaranteed inter-event time k*** of (2.33) for the rule (2.32).
+    """The instant k*** of (2.33) for the rule (2.32), as printed or corrected.
 
     Events fire when ``W(x(k))`` reaches the line ``(1 - xi (k - k_i)) W(x(k_i))``.
-    No event can fire while the bound ``w(k)`` of :func:`lyapunov_bound` lies below
-    the line, so
 
-    .. math:: k^{***} = \\min\\{k \\ge 1 : w(k) \\ge 1 - \\xi k\\}.
+    ``form="corrected"``: no event can fire while the bound ``w(k)`` of
+    :func:`lyapunov_bound` (corrected) lies below the line, so the earliest
+    possible event is
 
-    (2.33) prints the inequality the other way round, which makes ``k = 1``
-    satisfy it trivially whenever ``w(1) < 1 - xi``; the direction used here is
-    the one that makes ``k*** > 1`` a sufficient condition for a non-trivial
-    inter-event time, as the text states.
+    .. math:: k^{***} = \\min\\{k \\ge 1 : w(k) \\ge 1 - \\xi k\\},
+
+    and ``k*** > 1`` is then a sufficient condition for a non-trivial inter-event
+    time, as the text states.
+
+    ``form="printed"``: (2.33) as printed, with its inequality and its bound
+    (2.31): ``min{k >= 1 : 1 - xi k >= w_printed(k)}``, the first step at which the
+    printed bound lies *below* the line. That says when an event certainly has
+    not yet fired, not when one can fire, so it is not a lower bound on the
+    inter-event time: it is ``1`` whenever ``w_printed(1) <= 1 - xi``, and has no
+    solution when the printed bound stays above the line.
+
+    Steps are counted from ``k_i``, starting at 1 as in (2.21). Returns ``None``
+    if no ``k <= k_max`` satisfies the condition.
     """
     xi = positive_scalar("xi", xi)  # the line (2.32) must decrease
-    for k in range(1, positive_int("k_max", k_max) + 1):
-        if lyapunov_bound(c, k, form) >= 1 - xi * k:
+    check_choice("form", form, FORMS)
+    k_max = positive_int("k_max", k_max)
+    for k in range(1, k_max + 1):
+        w, line = lyapunov_bound(c, k, form), 1 - xi * k
+        if (w >= line) if form == "corrected" else (line >= w):
             return k
     return None
 

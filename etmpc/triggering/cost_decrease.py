@@ -9,7 +9,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .._validation import as_vector, check_callable, check_choice, check_sigma
+from .._validation import as_vector, check_callable, check_choice, check_sigma, positive_int
 from ..theory.ch03 import PWATriggerConstants
 
 __all__ = ["CostDecreaseTrigger", "pwa_trigger"]
@@ -42,6 +42,21 @@ class CostDecreaseTrigger:
     norms) in the interval's ``state``: it is called once per ``j``, in order, as
     the loops of :mod:`etmpc.simulate` do. ``tau`` is not used: the rule is in steps.
 
+    The longest interval. Section 3.2 states that the inter-event time
+    ``delta_i = t_{i+1} - t_i`` satisfies ``1 <= delta_i <= N - 1``: of the ``N``
+    optimal inputs at most ``N - 1`` are applied before the next OCP. (The
+    analysis of Section 3.3, (3.7)-(3.11) and Lemma 3, is written for
+    ``m = 0..N-1``, i.e. for a re-solve up to ``k_i + N``, where the shifted
+    sequence (3.7) is ``h`` alone; it covers ``delta_i = N`` as well, but the
+    scheme as stated stops at ``N - 1``.) With ``max_interval=None`` (default)
+    the rule itself never forces an update inside the plan: the loops of
+    :mod:`etmpc.simulate` re-solve when the plan's ``N`` inputs run out, so
+    ``delta_i <= N``, and ``check`` reports a violation for ``m >= len(L_Z)``.
+    ``max_interval=d`` reports a violation at ``j = d`` whatever the conditions,
+    so ``delta_i <= d``; ``max_interval=N - 1`` (``len(L_Z) - 1``) is the
+    thesis's ``delta_i <= N - 1``. The threshold logged at that step is still
+    the rule's.
+
     Every constant is checked at construction: ``L_Z`` finite and positive,
     ``feasibility`` finite and ``>= 0`` (a NaN would make a comparison always
     False and the rule silently never fire), ``sigma`` a real number in (0, 1),
@@ -63,6 +78,10 @@ class CostDecreaseTrigger:
         Index in (3.29b), see above.
     states : {"predicted", "measured"}
         The states in the sums, see above.
+    name : str
+    max_interval : int, optional
+        ``>= 1``: force an update at ``j = max_interval`` (``delta_i <= max_interval``);
+        ``N - 1`` as in Section 3.2, see above. ``None``: only the plan's length limits ``delta_i``.
     """
 
     L_Z: tuple
@@ -72,6 +91,7 @@ class CostDecreaseTrigger:
     form: str = "corrected"
     states: str = "predicted"
     name: str = "event-triggered (3.29)"
+    max_interval: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sigma", check_sigma(self.sigma))
@@ -89,6 +109,8 @@ class CostDecreaseTrigger:
             object.__setattr__(self, "feasibility", tuple(float(v) for v in feas))
         check_choice("form", self.form, ("corrected", "printed"))
         check_choice("states", self.states, ("predicted", "measured"))
+        if self.max_interval is not None:
+            object.__setattr__(self, "max_interval", positive_int("max_interval", self.max_interval))
 
     def update(self, x_i: np.ndarray, plan: Any) -> dict:
         # per-interval memory: ||z_l|| (measured states appended as they come, or the
@@ -117,6 +139,8 @@ class CostDecreaseTrigger:
         state["e_prev"] = en
         if not state["fixed"]:
             norms.append(float(np.linalg.norm(x)))
+        if self.max_interval is not None:
+            violated |= j >= self.max_interval
         return bool(violated), float(threshold)
 
 
@@ -140,7 +164,7 @@ def pwa_trigger(constants: PWATriggerConstants, sigma: float, **kwargs) -> CostD
         In (0, 1).
     **kwargs
         Passed on to :class:`CostDecreaseTrigger` (``feasibility``, ``form``,
-        ``states``, ``name``).
+        ``states``, ``name``, ``max_interval``).
     """
     if not isinstance(constants, PWATriggerConstants):
         raise TypeError(f"constants must be a PWATriggerConstants, got {type(constants).__name__}")
