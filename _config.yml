@@ -62,6 +62,8 @@ latex:
 sphinx:
   extra_extensions:
     - sphinx_proof
+    - sphinx.ext.autodoc
+    - sphinx.ext.napoleon
   local_extensions:
     ledger_table: book/_ext
   config:
@@ -74,3 +76,13 @@ sphinx:
     nb_execution_show_tb: true
     suppress_warnings: ["myst.header"]
     proof_minimal_theme: false
+    # API reference (book/api/): numpydoc docstrings through napoleon; type names in
+    # docstrings are prose ("(n,) ndarray"), not cross-references.
+    napoleon_numpy_docstring: true
+    napoleon_google_docstring: false
+    napoleon_preprocess_types: false
+    napoleon_use_param: false
+    napoleon_use_rtype: false
+    autodoc_typehints: none
+    autodoc_member_order: bysource
+    nitpick_ignore_regex: [["py:.*", ".*"]]

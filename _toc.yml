@@ -11,3 +11,19 @@ parts:
     chapters:
       - file: book/ledger
       - file: book/notation
+  - caption: Reference
+    chapters:
+      - file: book/api/index
+        sections:
+          - file: book/api/etmpc_models
+          - file: book/api/etmpc_theory
+          - file: book/api/etmpc_analysis
+          - file: book/api/etmpc_control
+          - file: book/api/etmpc_triggering
+          - file: book/api/etmpc_simulate
+          - file: book/api/etmpc_plotting
+          - file: book/api/etmpc_examples
+          - file: book/api/etmpc_ledger
+          - file: book/api/etmpc_linalg
+          - file: book/api/etmpc_errors
+          - file: book/api/etmpc_report

@@ -14,7 +14,10 @@ For each HTML page under ``_build/html`` (override with ``ETMPC_HTML_DIR``):
   load;
 * no TeX is left as plain text outside code (``\\begin{..}``, ``$$``, ``\\(``,
   ``\\[``), e.g. from an ``align`` block without myst's ``amsmath`` extension;
-* every ``<img>`` loads (``complete && naturalWidth > 0``).
+* every ``<img>`` loads (``complete && naturalWidth > 0``);
+* nothing scrolls sideways at a 1280 x 900 viewport: no code cell and no output
+  area has ``scrollWidth > clientWidth`` (code lines stay within 79 characters,
+  printed outputs wrap).
 
 One full-page screenshot of a chapter page is written to
 ``<html dir>/../screenshot_<name>.png`` (i.e. ``_build/`` by default).
@@ -295,6 +298,24 @@ async (timeoutMs) => {
 """
 
 
+# Code cells and output areas that would need a horizontal scroll bar.
+_OVERFLOW_PROBE = """
+() => {
+  const sel = ['div.cell_input pre', 'div.cell_output pre', 'div.cell_output .output',
+               'div.highlight pre', 'div.output pre'].join(', ');
+  return Array.from(document.querySelectorAll(sel))
+    .filter(el => el.scrollWidth > el.clientWidth + 1)
+    .map(el => {
+      const line = (el.textContent || '').split('\\n')
+        .reduce((a, b) => (b.length > a.length ? b : a), '');
+      return `${el.tagName.toLowerCase()}.${(el.className || '').split(' ')[0]}: ` +
+             `${el.scrollWidth} > ${el.clientWidth} px, longest line ` +
+             `${line.length} chars: ${line.slice(0, 60)}`;
+    });
+}
+"""
+
+
 def _is_local(url: str) -> bool:
     parts = urlsplit(url)
     if parts.scheme in ("data", "blob", "about", "javascript"):
@@ -409,6 +430,10 @@ if PAGES:
                     b["src"] + (" (timed out)" if b["timedOut"] else "") for b in broken_imgs
                 ]
                 problems.append(f"images not loaded (complete && naturalWidth > 0): {srcs}")
+
+            overflow = page.evaluate(_OVERFLOW_PROBE)
+            if overflow:
+                problems.append(f"sideways scrolling at 1280x900: {overflow[:10]}")
 
             if rel == SCREENSHOT_PAGE:
                 name = rel[: -len(".html")].replace("/", "_")

@@ -14,18 +14,25 @@ and a frozen result with the assembled pieces and ``run(rule, case)`` for
 :func:`make_pwa`            Section 3.5: the Bemporad-Morari PWA benchmark
 ==========================  =================================================
 
-``etmpc.examples.arm`` etc. are the modules; :class:`Case` says nominal or perturbed.
+``etmpc.examples.arm`` etc. are the modules; :class:`Case` says nominal or perturbed;
+:class:`Interval` is a constant of a guarantee as ``[lower, upper]`` with its
+method. :mod:`etmpc.examples.runs` runs the examples in worker processes
+(perturbed runs over seeds, readings of a rule).
 """
 
 from . import arm
 from . import vehicle
 from . import pendulums
 from . import pwa
+from . import runs
+from . import readings_ch02
 from ._params import describe
 from ._common import Case
+from ._certified import Interval
 from .arm import *  # noqa: F401,F403
 from .vehicle import *  # noqa: F401,F403
 from .pendulums import *  # noqa: F401,F403
 from .pwa import *  # noqa: F401,F403
+from .runs import *  # noqa: F401,F403
 
-__all__ = ["Case", "describe", *arm.__all__, *vehicle.__all__, *pendulums.__all__, *pwa.__all__]
+__all__ = ["Case", "Interval", "describe", *runs.__all__, *arm.__all__, *vehicle.__all__, *pendulums.__all__, *pwa.__all__, "readings_ch02"]

@@ -67,3 +67,46 @@ def closed_loop(plant: Callable, controller: Callable, rule: Any, x0: np.ndarray
     """:func:`etmpc.simulate.simulate` for ``case``: ``disturbance(case.gamma)`` with ``seed`` if perturbed."""
     dist = None if case.nominal else disturbance(case.gamma)
     return simulate(plant, controller, rule, x0, steps, disturbance=dist, seed=None if case.nominal else seed)
+
+
+def lipschitz_choice(which: Any, bound: Any, sampled: float) -> float:
+    """The ``L_f`` a reading takes: ``"lower"``/``"upper"`` end of ``bound`` (an :class:`Interval`),
+    ``"sampled"``, or a number (``ValueError`` for an infinite upper end: the rule has no finite constants)."""
+    if isinstance(which, str):
+        choices = {"lower": bound.lower, "upper": bound.upper, "sampled": float(sampled)}
+        if which not in choices:
+            raise ValueError(f"L_f must be 'lower', 'upper', 'sampled' or a number, got {which!r}")
+        value = choices[which]
+    else:
+        value = positive_scalar("L_f", which, allow_zero=False) if np.isfinite(which) else float(which)
+    if not np.isfinite(value):
+        raise ValueError(f"L_f = {value}: no finite upper bound of L_f, so (3.15) and (3.29) have no finite "
+                         "constants")
+    return float(value)
+
+
+def max_interval_of(max_interval: Any, N: int) -> int | None:
+    """``delta_i <= max_interval``: ``"N - 1"`` (Section 3.2's ``1 <= delta_i <= N - 1``), ``None`` (only the
+    plan's ``N`` inputs limit it) or a number of steps."""
+    if isinstance(max_interval, str):
+        if max_interval != "N - 1":
+            raise ValueError(f"max_interval must be 'N - 1', None or an int, got {max_interval!r}")
+        return max(N - 1, 1)
+    return max_interval
+
+
+def cost_decrease_rule(L_V: float, L_f: float, L_c: float, N: int, stage_lower: Callable[[float], float],
+                       sigma: float, *, feasibility: Callable[[float], tuple] | None = None,
+                       max_interval: Any = "N - 1", **options: Any):
+    """(3.29a)-(3.29b) with ``L_{Z_m}`` (3.15) for this ``L_f`` and, if given, (3.11) from ``feasibility(L_f)``.
+
+    ``max_interval`` (:func:`max_interval_of`) defaults to the thesis's
+    ``delta_i <= N - 1``; ``options`` go to
+    :class:`~etmpc.triggering.CostDecreaseTrigger` (``form``, ``states``, ...).
+    """
+    from ..theory import L_Z_sequence
+    from ..triggering import CostDecreaseTrigger
+
+    feas = None if feasibility is None else feasibility(L_f)
+    return CostDecreaseTrigger(L_Z_sequence(L_V, L_f, L_c, N), stage_lower, sigma, feasibility=feas,
+                               max_interval=max_interval_of(max_interval, N), **options)

@@ -3,25 +3,28 @@
 The thesis gives no decentralized example; this one is constructed
 (:class:`etmpc.models.CoupledPendulums`). :func:`make_pendulums` assembles, from
 :class:`PendulumsParameters`, each agent's local model ``f_s`` (3.33), cost,
-terminal ingredients, Lipschitz constants and ``L_{Z_{s,j}}`` ((3.15) form and
-(3.36) as printed), and runs both agents, each with its own NMPC and rule and
+terminal ingredients, Lipschitz constants (certified intervals; the rule takes
+their upper ends) and ``L_{Z_{s,j}}`` ((3.15) form and (3.36) as printed), and
+runs both agents, each with its own NMPC and rule and
 no information exchange (:func:`etmpc.simulate.simulate_decentralized`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
-from ..analysis import TerminalIngredients, jacobian_lipschitz, terminal_ingredients
+from ..analysis import CertifiedBound, TerminalIngredients, jacobian_lipschitz, terminal_ingredients
 from ..control import NonlinearMPC, QuadraticStageCost, QuadraticTerminalCost
 from ..models import CoupledPendulums, linearize, state_jacobian
 from ..simulate import Agent, DecentralizedResult, simulate_decentralized
 from ..theory import L_Z_sequence
 from ..triggering import CostDecreaseTrigger
-from ._common import Case, check_case
+from ._certified import Interval, L_Z_intervals, certified_lipschitz, constants_text, quadratic_gradient_bound
+from ._common import Case, check_case, cost_decrease_rule
 from ._params import assembles, normalise, parameter, parameters
 
 __all__ = ["PendulumsExample", "PendulumsParameters", "make_pendulums"]
@@ -49,9 +52,10 @@ class PendulumsParameters:
         f"{_NONE}: the pendulums start apart, so that the spring acts from the start")
     steps: int = parameter(100, "Simulated steps (of plant.dt).", f"{_NONE}: 5 s, enough to settle")
     terminal_samples: int = parameter(
-        1000, "States sampled in X_f^n (terminal ingredients).", "chosen here: as for Example 1")
+        1000, "States sampled in X_f^n to start the search for alpha and alpha_v (terminal ingredients).",
+        "chosen here: as for Example 1 (the input box level is exact, (3.6) and alpha_v are maximised)")
     lipschitz_samples: int = parameter(
-        2000, "Samples of X x U for the sampled L_f.",
+        2000, "Samples of X x U for the sampled L_f (printed for comparison only).",
         "chosen here: the sampled sup of ||df/dx|| no longer grows with more samples")
 
     def __post_init__(self) -> None:
@@ -79,13 +83,19 @@ class PendulumsExample:
     V : QuadraticTerminalCost
         ``x'Px`` as cost and terminal set ``V <= alpha_v``.
     x0 : (4,) ndarray
+    L_f_bound : CertifiedBound
+        ``[lower, upper]`` of ``L_f`` of ``f_s`` in ``x`` on the ``x_max`` box times ``U``.
+    L_f_sampled : float
+        The sampled ``sup ||df_s/dx||`` there (for comparison only).
     L_f, L_c : float
-        Of ``f_s`` in ``x`` (sampled) and of ``L_s`` on the ``x_max`` box.
+        The upper ends of ``L_f`` and of ``L_c`` (``L_s`` in ``x`` on the ``x_max`` box).
+    constants : mapping of str to Interval
+        Every constant of a guarantee as ``[lower, upper]`` with its method.
     L_Z, L_Z_printed : tuple of float
         ``L_{Z_{s,j}}``, ``j = 0..N-1``: the (3.15) form used by the rule, and
         (3.36) as printed.
     rule : CostDecreaseTrigger
-        (3.36) with the (3.15) form of ``L_{Z_{s,j}}``, for each agent.
+        (3.36) with the (3.15) form of ``L_{Z_{s,j}}``, for each agent (:meth:`event_rule`).
     """
 
     params: PendulumsParameters
@@ -99,11 +109,24 @@ class PendulumsExample:
     term: TerminalIngredients
     V: QuadraticTerminalCost
     x0: np.ndarray
+    L_f_bound: CertifiedBound
+    L_f_sampled: float
     L_f: float
     L_c: float
+    constants: Mapping[str, Interval]
     L_Z: tuple
     L_Z_printed: tuple
     rule: CostDecreaseTrigger
+
+    def constants_text(self, spec: str = ".4g") -> str:
+        """:attr:`constants`, one per line: name, ``[lower, upper]``, method."""
+        return constants_text(self.constants, spec)
+
+    def event_rule(self, **options: Any) -> CostDecreaseTrigger:
+        """(3.36) with the (3.15) form of ``L_{Z_{s,j}}`` and ``delta_i <= N - 1``; ``options``: ``max_interval``
+        (``"N - 1"``, ``None`` or an int) and those of :class:`~etmpc.triggering.CostDecreaseTrigger`."""
+        return cost_decrease_rule(self.term.L_V, self.L_f, self.L_c, self.params.N, self.stage.lower,
+                                  self.params.sigma, **options)
 
     def local_mpc(self) -> NonlinearMPC:
         """A fresh NMPC (3.35) for one agent, on its own model ``f_s``."""
@@ -135,16 +158,25 @@ def make_pendulums(p: PendulumsParameters) -> PendulumsExample:
     Q, R = np.diag(p.q_weights), np.array([[p.r_weight]])
     stage = QuadraticStageCost(Q, R)
     A, B = linearize(f_s, 2, 1)
-    term = terminal_ingredients(f_s, A, B, Q, R, stage, u_ok=lambda u: bool(np.all(np.abs(u) <= plant.u_max)),
-                                n_samples=p.terminal_samples, seed=0)
+    term = terminal_ingredients(f_s, A, B, Q, R, stage, u_bound=plant.u_max, n_samples=p.terminal_samples, seed=0,
+                                optimise=True)
     x_max = np.array(p.x_max)
-    L_f = jacobian_lipschitz(state_jacobian(f_s, 2, 1), np.r_[-x_max, -plant.u_max], np.r_[x_max, plant.u_max],
-                             n_samples=p.lipschitz_samples).value
-    L_c = stage.lipschitz_x(np.linalg.norm(x_max))
+    u_max = np.array([plant.u_max])
+    sampled = jacobian_lipschitz(state_jacobian(f_s, 2, 1), np.r_[-x_max, -u_max], np.r_[x_max, u_max],
+                                 n_samples=p.lipschitz_samples).value
+    L_f_bound, L_f_int = certified_lipschitz(f_s, 2, 1, x_max, -u_max, u_max, ratio=1.01)
+    L_c_int = quadratic_gradient_bound(Q, x_max, 1, "L_s in x on the x_max box, ")
+    L_V_int = Interval.exact(term.L_V, "2 sqrt(alpha lambda_max(P)): attained on the boundary of X_f^n")
+    L_Z_int = L_Z_intervals(L_V_int, L_f_int, L_c_int, p.N)
+    constants = {"L_f": L_f_int, "L_c": L_c_int, "L_V": L_V_int, "L_Zs,0": L_Z_int[0],
+                 f"L_Zs,{p.N - 1}": L_Z_int[-1]}
+    L_f, L_c = L_f_int.upper, L_c_int.upper
     L_Z = L_Z_sequence(term.L_V, L_f, L_c, p.N)
-    return PendulumsExample(
+    ex = PendulumsExample(
         params=p, plant=plant, f_s=f_s, Q=Q, R=R, stage=stage, A=A, B=B, term=term,
-        V=QuadraticTerminalCost(term.P), x0=np.array(p.x0), L_f=L_f, L_c=L_c,
+        V=QuadraticTerminalCost(term.P), x0=np.array(p.x0), L_f_bound=L_f_bound, L_f_sampled=sampled, L_f=L_f,
+        L_c=L_c, constants=constants,
         L_Z=L_Z, L_Z_printed=L_Z_sequence(term.L_V, L_f, L_c, p.N, form="printed"),
-        rule=CostDecreaseTrigger(L_Z, stage.lower, p.sigma),
+        rule=None,
     )
+    return dataclasses.replace(ex, rule=ex.event_rule())
