@@ -11,6 +11,7 @@ from . import feasible
 from . import estimates
 from . import checks
 from . import lti_checks
+from . import misprints
 from . import readings
 from . import bounds
 from . import seeds
@@ -22,6 +23,7 @@ from .feasible import *  # noqa: F401,F403
 from .estimates import *  # noqa: F401,F403
 from .checks import *  # noqa: F401,F403
 from .lti_checks import *  # noqa: F401,F403
+from .misprints import *  # noqa: F401,F403
 from .readings import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .seeds import *  # noqa: F401,F403
@@ -35,6 +37,7 @@ __all__ = [
     *estimates.__all__,
     *checks.__all__,
     *lti_checks.__all__,
+    *misprints.__all__,
     *readings.__all__,
     *bounds.__all__,
     *seeds.__all__,

@@ -1,0 +1,178 @@
+"""Readings of mu = 0.2934 (2.16) and of the inter-event pattern "every three steps" (Fig. 2-1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from ..._validation import check_choice, check_sigma
+from ...analysis import Axis, ReadingsReport, explore_readings
+from ...control import state_feedback
+from ...simulate import ClosedLoopResult, simulate
+from ...triggering import RelativeErrorTrigger
+from ._data import PrintedData, _Loop, _Loops, data_misprints, printed_data
+
+__all__ = ["MU_FORMULAS", "Pattern", "explore_mu", "explore_pattern", "mu_of", "pattern_of"]
+
+
+# ---------------------------------------------------------------- mu (2.16)
+
+
+def _x0(M: float, N: float, lam: float, c4: float = 4.0, c2: float = 2.0) -> float:
+    """``c4 ||(A+BK)'PBK||^2 / lambda^2 + c2 ||K'B'PBK|| / lambda``, the bracket of (2.16) without sigma."""
+    if not lam > 0:
+        raise ValueError(f"lambda_min = {lam:.3g} is not positive: (2.16) is undefined")
+    return c4 * M**2 / lam**2 + c2 * N / lam
+
+
+#: The formula variants of (2.16), each ``f(M, N, lambda, sigma)``; the first is the printed one.
+#: ``M = ||(A+BK)'PBK||``, ``N = ||K'B'PBK||``.
+MU_FORMULAS: dict[str, Callable[[float, float, float, float], float]] = {
+    "(2.16) as printed, exponent -1": lambda M, N, lam, s: s / _x0(M, N, lam),
+    "with the square root of (2.8)": lambda M, N, lam, s: np.sqrt(s / _x0(M, N, lam)),
+    "sigma multiplying, not dividing": lambda M, N, lam, s: 1 / (s * _x0(M, N, lam)),
+    "sigma multiplying, with the root": lambda M, N, lam, s: 1 / np.sqrt(s * _x0(M, N, lam)),
+    "sigma outside the root": lambda M, N, lam, s: s / np.sqrt(_x0(M, N, lam)),
+    "alpha without its 1/2 (factors 2, 1)": lambda M, N, lam, s: s / _x0(M, N, lam, 2.0, 1.0),
+    "alpha without its 1/2, with the root": lambda M, N, lam, s: np.sqrt(s / _x0(M, N, lam, 2.0, 1.0)),
+}
+
+_NORMS = {"2 (induced)": 2, "Frobenius": "fro", "1": 1, "inf": np.inf}
+_LAMBDAS = {"of Q~ (2.42)": "Q~", "of the LQR weight Q": "Q"}
+_PS = {"DARE (below (2.41))": "dare", "Lyapunov (2.14) with the LQR weight Q": "lyap"}
+_SIGNS = {"u = Kx, K = -(R+B'PB)^-1 B'PA": 1, "flipped (the u = -Kx gain)": -1}
+
+
+def _mu(loops: _Loops, data: str, formula: str = "(2.16) as printed, exponent -1", norm: Any = 2,
+        lam: str = "Q~", P: str = "dare", sign: int = 1) -> float:
+    lp = loops.loop(data, sign)
+    PP = lp.P if P == "dare" else loops.lyapunov_P(data, sign)
+    lam_value = float(np.linalg.eigvalsh(lp.Q_tilde if lam == "Q~" else lp.data.Q).min())
+    BK = lp.data.B @ lp.K
+    M = float(np.linalg.norm(lp.Acl.T @ PP @ BK, norm))
+    N = float(np.linalg.norm(BK.T @ PP @ BK, norm))
+    value = float(MU_FORMULAS[formula](M, N, lam_value, check_sigma(lp.data.sigma)))
+    if not np.isfinite(value):
+        raise FloatingPointError(f"mu is {value}")
+    return value
+
+
+def mu_of(data: PrintedData | None = None, formula: str = "(2.16) as printed, exponent -1") -> float:
+    """``mu`` of one formula variant for the data (DARE ``P``, ``lambda_min(Q~)``, 2-norm)."""
+    check_choice("formula", formula, tuple(MU_FORMULAS))
+    return _mu(_Loops({"d": data if data is not None else printed_data()}), "d", formula)
+
+
+def explore_mu(printed: Any, *, data: dict[str, PrintedData] | None = None) -> ReadingsReport:
+    """Readings of ``mu = 0.2934``: data (one misprint) x formula x norm x lambda_min x P x gain sign.
+
+    The literal reading: the printed data, (2.16) as printed, the induced 2-norm,
+    ``lambda_min(Q~)`` of (2.42), the DARE ``P`` (the text uses it in
+    ``V = x'Px``) and the printed gain sign. A reading whose loop cannot be
+    formed (no stabilising DARE solution, ``Q`` indefinite, ``sigma`` outside
+    (0, 1), ``lambda_min <= 0``) is counted as failed.
+    """
+    data = data if data is not None else data_misprints()
+    loops = _Loops(data)
+    axes = (Axis("data", {k: k for k in data}),
+            Axis("formula", {k: k for k in MU_FORMULAS}),
+            Axis("norm", _NORMS), Axis("lambda_min", _LAMBDAS), Axis("P", _PS), Axis("sign", _SIGNS))
+
+    def evaluate(data, formula, norm, lambda_min, P, sign):
+        return _mu(loops, data, formula, norm, lambda_min, P, sign)
+
+    return explore_readings(evaluate, axes, printed, claim="mu of (2.16) for (2.40), sigma = 0.98")
+
+
+# ---------------------------------------------------------------- the inter-event pattern (Fig. 2-1)
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """The inter-event times of a run and whether it diverged.
+
+    Attributes
+    ----------
+    gaps : tuple of int
+        The complete inter-event times ``k_{i+1} - k_i`` (the interval after the
+        last update is cut by the end of the run and not counted).
+    diverged : bool
+        ``||x(T)|| > ||x(0)||``: the state grew over the run.
+    """
+
+    gaps: tuple
+    diverged: bool
+
+    def every(self, n: int) -> bool:
+        """Whether the run is sampled periodically every ``n`` steps: two or more complete gaps, all ``n``, no divergence."""
+        return not self.diverged and len(self.gaps) >= 2 and all(g == n for g in self.gaps)
+
+    def __str__(self) -> str:
+        if not self.gaps:
+            text = "no update after k = 0"
+        elif len(set(self.gaps)) == 1:
+            text = f"every {self.gaps[0]} ({len(self.gaps)} gaps)"
+        else:
+            head = ",".join(str(g) for g in self.gaps[:6])
+            text = f"{head}{',...' if len(self.gaps) > 6 else ''}"
+        return text + (", diverges" if self.diverged else "")
+
+
+def pattern_of(run: ClosedLoopResult) -> Pattern:
+    """The :class:`Pattern` of a closed-loop run."""
+    grew = float(np.linalg.norm(run.x[-1])) > float(np.linalg.norm(run.x[0]))
+    return Pattern(tuple(int(g) for g in run.inter_event_times), bool(grew))
+
+
+def _held_run(lp: _Loop, mu: float, steps: int) -> ClosedLoopResult:
+    """The event-triggered loop (2.5), (2.16): ``u = Kx(k_i)`` held until ``||e|| <= mu ||x||`` fails."""
+    return simulate(lp.data.step, state_feedback(lp.K), RelativeErrorTrigger(mu), lp.data.x0, steps)
+
+
+def _mu_axis(mu_printed: float) -> Axis:
+    """``mu`` of a reading: the printed value (literal) or (2.16) computed for the reading's data."""
+    return Axis("mu", {f"printed {float(mu_printed):g}": float(mu_printed),
+                       "(2.16) as printed, computed": "(2.16) as printed, exponent -1",
+                       "with the square root of (2.8)": "with the square root of (2.8)"})
+
+
+def _mu_reading(loops: _Loops, data: str, source: float | str) -> float:
+    return float(source) if not isinstance(source, str) else _mu(loops, data, source)
+
+
+def explore_pattern(mu_printed: float, printed: str = "every three steps", *, steps: int = 30,
+                    data: dict[str, PrintedData] | None = None, p_single: float = 0.1) -> ReadingsReport:
+    """Readings of "sampled periodically, every three steps": data x mu x trigger x periodic.
+
+    The value of a reading is the :class:`Pattern` of the event-triggered run
+    from ``x0`` over ``steps`` steps; it matches when :meth:`Pattern.every` ``(3)``.
+    ``mu`` is ``mu_printed`` (literal), or (2.16) computed as printed or with the
+    square root, for the reading's data; the trigger is ``||e|| <= mu ||x||``
+    (2.16) or ``||e||^2 <= mu ||x||^2`` (``mu`` read as the squared threshold of
+    (2.39)); "periodic" is judged on every gap (literal) or after a first,
+    transient one. ``p_single``: the chance that one distinct pattern matches
+    (the notebook says why it takes 0.1).
+    """
+    data = data if data is not None else data_misprints(("A", "B", "Q", "R", "sigma", "x0"))
+    loops = _Loops(data)
+    axes = (Axis("data", {k: k for k in data}), _mu_axis(mu_printed),
+            Axis("trigger", {"||e|| <= mu ||x|| (2.16)": 1.0, "||e||^2 <= mu ||x||^2": 0.5}),
+            Axis("periodic", {"from k = 0 (every gap)": 0, "after the first gap (a transient)": 1}))
+
+    def evaluate(data, mu, trigger, periodic):
+        p = pattern_of(_held_run(loops.loop(data), _mu_reading(loops, data, mu) ** trigger, steps))
+        return dataclasses.replace(p, gaps=p.gaps[periodic:])
+
+    def distance(p: Pattern) -> float:
+        if p.diverged or not p.gaps:
+            return 2.0
+        return float(np.mean([abs(g - 3) for g in p.gaps]) / 3)
+
+    return explore_readings(evaluate, axes, printed, claim="inter-event pattern of Fig. 2-1",
+                            matches=lambda p: p.every(3), distance=distance, p_single=p_single)
+
+
