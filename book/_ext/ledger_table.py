@@ -34,9 +34,16 @@ def _fmt(value) -> str:
     return json.dumps(value, ensure_ascii=False)
 
 
-def _table(header, rows, widths) -> nodes.table:
+def _status(status: str) -> nodes.paragraph:
+    """The status as a coloured label (class ``ledger-status-<status>``, styled in ledger.css)."""
+    para = nodes.paragraph()
+    para += nodes.strong(text=status, classes=["ledger-status", f"ledger-status-{status}"])
+    return para
+
+
+def _table(header, rows, widths, classes=("ledger-table",)) -> nodes.table:
     """A table with a header row; each cell of ``rows`` is a string or a list of nodes."""
-    table = nodes.table(classes=["ledger-table"])
+    table = nodes.table(classes=list(classes))
     group = nodes.tgroup(cols=len(header))
     table += group
     for w in widths:
@@ -45,7 +52,7 @@ def _table(header, rows, widths) -> nodes.table:
     group += thead
     hrow = nodes.row()
     for h in header:
-        hrow += nodes.entry("", nodes.paragraph(text=h))
+        hrow += nodes.entry("", *([nodes.paragraph(text=h)] if isinstance(h, str) else h))
     thead += hrow
     tbody = nodes.tbody()
     group += tbody
@@ -73,13 +80,21 @@ class LedgerTable(SphinxDirective):
         entries, problems = validate_ledger(folder)
         if problems:
             raise ExtensionError("the reproduction ledger is invalid:\n  " + "\n  ".join(problems))
-        counts = {s: sum(e["status"] == s for e in entries) for s in STATUSES}
-        summary = _table(
-            ("status", "entries"),
-            [(s, str(n)) for s, n in counts.items()] + [("total", str(len(entries)))],
-            (3, 1),
-        )
-        return [summary, self._entries_table(entries)]
+        return [self._summary_table(entries), self._entries_table(entries)]
+
+    @staticmethod
+    def _summary_table(entries) -> nodes.table:
+        """Counts by status (rows, each status in its colour) per chapter (columns) and in all."""
+        chapters = sorted({e["chapter"] for e in entries})
+        used = [s for s in STATUSES if any(e["status"] == s for e in entries)]
+        rows = []
+        for s in used:
+            rows.append([[_status(s)], *[str(sum(e["status"] == s and e["chapter"] == ch for e in entries))
+                                         for ch in chapters], str(sum(e["status"] == s for e in entries))])
+        rows.append(["entries", *[str(sum(e["chapter"] == ch for e in entries)) for ch in chapters],
+                     str(len(entries))])
+        header = ["status", *[f"Ch. {ch}" for ch in chapters], "all"]
+        return _table(header, rows, (4, *[1] * len(chapters), 1), classes=("ledger-table", "ledger-summary"))
 
     @staticmethod
     def _entries_table(entries) -> nodes.table:
@@ -90,8 +105,7 @@ class LedgerTable(SphinxDirective):
             head += nodes.strong(text=e["id"])
             head += nodes.Text(" — ")
             head += nodes.emphasis(text=e["source"])
-            status = nodes.paragraph()
-            status += nodes.strong(text=e["status"])
+            status = _status(e["status"])
             note = [nodes.paragraph(text=e["note"])] if e["note"] else []
             reading = e.get("reading")
             if reading:
