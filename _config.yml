@@ -66,6 +66,7 @@ sphinx:
     - sphinx.ext.napoleon
   local_extensions:
     ledger_table: book/_ext
+    record: book/_ext
   config:
     # MathJax 3 served from the book itself (vendored in _vendor/mathjax): the book
     # must render offline. Relative paths are resolved against _static/.

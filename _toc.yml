@@ -11,6 +11,7 @@ parts:
     chapters:
       - file: book/ledger
       - file: book/notation
+      - file: book/record
   - caption: Reference
     chapters:
       - file: book/api/index
