@@ -26,6 +26,8 @@ from pathlib import Path
 from docutils import nodes
 from sphinx.util.docutils import SphinxDirective
 
+from ledger_table import _table  # the same folder (Sphinx puts local extensions on sys.path)
+
 
 def _requirements(path: Path) -> list[str]:
     names = []
@@ -43,22 +45,6 @@ def _commit(root: Path) -> str:
         return out.stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "not a git checkout"
-
-
-def _table(rows) -> nodes.table:
-    table = nodes.table(classes=["ledger-table", "ledger-summary"])
-    group = nodes.tgroup(cols=2)
-    table += group
-    group += nodes.colspec(colwidth=1)
-    group += nodes.colspec(colwidth=2)
-    body = nodes.tbody()
-    group += body
-    for key, value in rows:
-        row = nodes.row()
-        row += nodes.entry("", nodes.paragraph(text=key))
-        row += nodes.entry("", nodes.paragraph("", "", nodes.literal(text=value)))
-        body += row
-    return table
 
 
 class ComputationalRecord(SphinxDirective):
@@ -82,7 +68,8 @@ class ComputationalRecord(SphinxDirective):
             rows.append(("etmpc", metadata.version("etmpc")))
         except metadata.PackageNotFoundError:
             pass
-        return [_table(rows)]
+        cells = [(key, [nodes.paragraph("", "", nodes.literal(text=value))]) for key, value in rows]
+        return [_table(("item", "value"), cells, (1, 2), classes=("ledger-table", "ledger-summary"))]
 
 
 def setup(app):

@@ -17,7 +17,13 @@ from typing import Any, Callable, TypeVar
 
 from .._validation import as_vector, check_sigma, nonnegative_int, positive_int, positive_scalar, real_scalar
 
-__all__ = ["assembles", "build", "describe", "normalise", "parameter", "parameters"]
+__all__ = ["ANY_SEED", "SAMPLED_LIPSCHITZ", "assembles", "build", "describe", "normalise", "parameter",
+           "parameters"]
+
+#: The source of a seed parameter: any fixed value will do.
+ANY_SEED = "chosen here: any fixed seed; it makes the run reproducible"
+#: The source of a sample count for a sampled sup of ||df/dx|| (printed beside the certified bound).
+SAMPLED_LIPSCHITZ = "chosen here: the sampled sup of ||df/dx|| no longer grows with more samples"
 
 T = TypeVar("T")
 R = TypeVar("R")

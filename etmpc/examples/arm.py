@@ -43,11 +43,10 @@ from ..triggering import CostDecreaseTrigger
 from ._certified import (Interval, L_Z_intervals, bound_intervals, certified_lipschitz, constants_text,
                          quadratic_gradient_bound, radius_intervals)
 from ._common import Case, check_case, closed_loop, cost_decrease_rule, lipschitz_choice
-from ._params import assembles, normalise, parameter, parameters
+from ._params import ANY_SEED, SAMPLED_LIPSCHITZ, assembles, normalise, parameter, parameters
 
 __all__ = ["ArmExample", "ArmParameters", "make_arm"]
 
-_SEED = "chosen here: any fixed seed; it makes the run reproducible"
 
 
 @parameters
@@ -89,17 +88,17 @@ class ArmParameters:
         1000, "States sampled in X_f^n (half on its boundary) to start the search for alpha and alpha_v.",
         "chosen here: the box levels of X and U are exact; (3.6) and alpha_v are maximised from the best "
         "samples (multi-start local search, optimise=True); 1000 keeps them stable to 3 digits")
-    terminal_seed: int = parameter(0, "Seed of those samples.", _SEED)
+    terminal_seed: int = parameter(0, "Seed of those samples.", ANY_SEED)
     lipschitz_samples: int = parameter(
         3000, "Samples of X x U for the sampled L_f (printed for comparison only).",
-        "chosen here: the sampled sup of ||df/dx|| no longer grows with more samples")
-    lipschitz_seed: int = parameter(0, "Seed of those samples.", _SEED)
+        SAMPLED_LIPSCHITZ)
+    lipschitz_seed: int = parameter(0, "Seed of those samples.", ANY_SEED)
     lipschitz_boxes: int = parameter(
         20000, "Budget (sub-boxes) of the interval-arithmetic upper bound of L_f.",
         "chosen here: a few seconds; checked once with ten times more (200000 boxes, about 20 s): no "
         "finite bound either (the interval enclosure through the inverse mass matrix of (3.44) stays "
         "unbounded on the sub-boxes that remain)")
-    seed: int = parameter(7, "Seed of the disturbance of the representative perturbed runs.", _SEED)
+    seed: int = parameter(7, "Seed of the disturbance of the representative perturbed runs.", ANY_SEED)
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, ManipulatorParams):

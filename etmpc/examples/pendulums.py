@@ -25,7 +25,7 @@ from ..theory import L_Z_sequence
 from ..triggering import CostDecreaseTrigger
 from ._certified import Interval, L_Z_intervals, certified_lipschitz, constants_text, quadratic_gradient_bound
 from ._common import Case, check_case, cost_decrease_rule
-from ._params import assembles, normalise, parameter, parameters
+from ._params import SAMPLED_LIPSCHITZ, assembles, normalise, parameter, parameters
 
 __all__ = ["PendulumsExample", "PendulumsParameters", "make_pendulums"]
 
@@ -56,7 +56,7 @@ class PendulumsParameters:
         "chosen here: as for Example 1 (the input box level is exact, (3.6) and alpha_v are maximised)")
     lipschitz_samples: int = parameter(
         2000, "Samples of X x U for the sampled L_f (printed for comparison only).",
-        "chosen here: the sampled sup of ||df/dx|| no longer grows with more samples")
+        SAMPLED_LIPSCHITZ)
 
     def __post_init__(self) -> None:
         if not isinstance(self.plant, CoupledPendulums):

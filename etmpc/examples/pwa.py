@@ -25,7 +25,7 @@ from ..theory import PWATriggerConstants, pwa_trigger_constants, tightening_radi
 from ..triggering import CostDecreaseTrigger, pwa_trigger
 from ._certified import Interval, constants_text
 from ._common import Case, check_case, closed_loop, max_interval_of
-from ._params import assembles, normalise, parameter, parameters
+from ._params import ANY_SEED, assembles, normalise, parameter, parameters
 
 __all__ = ["PWABenchmarkExample", "PWAParameters", "make_pwa"]
 
@@ -53,7 +53,7 @@ class PWAParameters:
         0.005, "Disturbance uniform in the box |w_i| <= w_max.",
         f"{_NO_EXAMPLE}: small against the state, so that the rule, not the disturbance, is what is seen")
     seed: int = parameter(3, "Seed of the disturbance of the representative perturbed runs.",
-                          "chosen here: any fixed seed; it makes the run reproducible")
+                          ANY_SEED)
     tightening_gamma: float = parameter(
         0.01, "gamma of the tightened MPC (radii gamma sum eta^p of B_i).",
         "chosen here: to show that the tightening of Section 3.5 empties a neighbourhood of the origin")

@@ -25,7 +25,7 @@ from ..theory import L_Z_sequence
 from ..triggering import CostDecreaseTrigger
 from ._certified import Interval, L_Z_intervals, certified_lipschitz, constants_text, radius_intervals
 from ._common import Case, check_case, closed_loop, cost_decrease_rule, lipschitz_choice
-from ._params import assembles, normalise, parameter, parameters
+from ._params import ANY_SEED, SAMPLED_LIPSCHITZ, assembles, normalise, parameter, parameters
 
 __all__ = ["VehicleExample", "VehicleParameters", "make_vehicle"]
 
@@ -69,9 +69,9 @@ class VehicleParameters:
         300, "IPOPT iteration limit.", "chosen here: a failing solve stops early instead of after 3000 iterations")
     lipschitz_samples: int = parameter(
         3000, "Samples of X x U for the sampled L_f (printed for comparison only).",
-        "chosen here: the sampled sup of ||df/dx|| no longer grows with more samples")
+        SAMPLED_LIPSCHITZ)
     seed: int = parameter(11, "Seed of the disturbance of the representative perturbed runs.",
-                          "chosen here: any fixed seed; it makes the run reproducible")
+                          ANY_SEED)
 
     def __post_init__(self) -> None:
         normalise(self, positive=("dt", "r_max", "terminal_factor", "u_norm_max", "w_max"),
