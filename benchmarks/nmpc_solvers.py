@@ -53,6 +53,7 @@ from etmpc import (
     PeriodicTrigger,
     QuadraticStageCost,
     QuadraticTerminalCost,
+    auto_chain,
     available_solvers,
     models,
     simulate,
@@ -420,8 +421,7 @@ def bench(ocp: OCP, repeats: int, steps: int, peer_steps: int, peers: tuple, pee
                "ratio_to_bare_ipopt": {c: spread(v) for c, v in ratios(medians, base).items()},
                "overhead_etmpc_over_bare": {}}
     for solver in solvers + ["auto"]:
-        bare = f"bare {solver}" if solver != "auto" else ("bare fatrop" if "fatrop" in solvers
-                                                           else "bare sqpmethod")  # auto's first solver
+        bare = f"bare {solver}" if solver != "auto" else f"bare {auto_chain()[0]}"  # auto's first solver
         if bare in medians:
             figures["overhead_etmpc_over_bare"][solver] = spread(ratios(medians, bare)[f"etmpc {solver}"])
     ref = np.asarray(costs["etmpc ipopt"], float)

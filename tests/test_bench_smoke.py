@@ -89,7 +89,7 @@ def test_the_figures_each_benchmark_promises(written):
     for problem in nmpc:
         f = problem["figures"]
         assert "bare ipopt" in f["seconds_per_solve"] and "ipopt" in f["overhead_etmpc_over_bare"]
-        assert "auto" in f["overhead_etmpc_over_bare"]   # against bare fatrop (or sqpmethod)
+        assert "auto" in f["overhead_etmpc_over_bare"]   # against bare sqpmethod, auto's first solver
     scaling = json.loads((out / "scaling.json").read_text())["results"]
     assert set(scaling) == {"horizon", "agents", "failures_all_repeats"}
     for key in ("horizon", "agents"):

@@ -546,10 +546,10 @@ def test_fatrop_converged_solve_with_a_nonzero_code_is_accepted_after_a_kkt_chec
                              ref.lam_g, ref.lam_x)[0] > 100   # the ipopt solution of the original violates it
 
 
-@pytest.mark.skipif("fatrop" not in __import__("etmpc").available_solvers(), reason="no fatrop in this CasADi")
-def test_auto_solver_tries_fatrop_then_falls_back_to_ipopt_and_says_so():
-    from etmpc import NMPCSettings, NonlinearMPC, QuadraticStageCost, models
+def test_auto_solver_tries_sqpmethod_then_falls_back_to_ipopt_and_says_so():
+    from etmpc import NMPCSettings, NonlinearMPC, QuadraticStageCost, auto_chain, models
 
+    assert auto_chain() == ("sqpmethod", "ipopt")   # fatrop left out: it can fail to return
     f = models.unicycle_step(0.1)
     stage = QuadraticStageCost(np.eye(3), np.eye(2))
 
@@ -558,11 +558,13 @@ def test_auto_solver_tries_fatrop_then_falls_back_to_ipopt_and_says_so():
                             settings=NMPCSettings(solver="auto", solver_options=options))
 
     x0 = [-4.0, 1.5, -0.5]
-    ref = NonlinearMPC(f, 3, 2, 20, stage, lambda x: 10 * ca.sumsqr(x), u_bounds=(-2, 2)).solve(x0)
+    ref = NonlinearMPC(f, 3, 2, 20, stage, lambda x: 10 * ca.sumsqr(x), u_bounds=(-2, 2),
+                       settings=NMPCSettings(solver="ipopt")).solve(x0)
     direct = build().solve(x0)
     assert "fallback" not in direct.status and direct.cost == pytest.approx(ref.cost, rel=1e-7)
-    fell = build(**{"fatrop.max_iter": 1, "ipopt.tol": 1e-10}).solve(x0)   # fatrop cannot converge in 1 step
-    assert fell.status.startswith("ipopt: Solve_Succeeded, fallback after fatrop")
+    # sqpmethod cannot converge in 1 iteration; its group does not reach ipopt (which would reject it)
+    fell = build(**{"sqpmethod.max_iter": 1, "ipopt.tol": 1e-10}).solve(x0)
+    assert fell.status.startswith("ipopt: Solve_Succeeded, fallback after sqpmethod")
     assert fell.cost == pytest.approx(ref.cost, rel=1e-7)
 
 

@@ -19,6 +19,7 @@ from . import bounds
 from . import seeds
 from . import sweep
 from . import sampling_patterns
+from . import verification
 from .sets import *  # noqa: F401,F403
 from .lipschitz import *  # noqa: F401,F403
 from .terminal import *  # noqa: F401,F403
@@ -34,6 +35,7 @@ from .bounds import *  # noqa: F401,F403
 from .seeds import *  # noqa: F401,F403
 from .sweep import *  # noqa: F401,F403
 from .sampling_patterns import *  # noqa: F401,F403
+from .verification import *  # noqa: F401,F403
 
 __all__ = [
     *sets.__all__,
@@ -51,4 +53,5 @@ __all__ = [
     *seeds.__all__,
     *sweep.__all__,
     *sampling_patterns.__all__,
+    *verification.__all__,
 ]

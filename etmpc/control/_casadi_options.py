@@ -26,9 +26,17 @@ def available_solvers() -> tuple[str, ...]:
 
 
 def auto_chain() -> tuple[str, ...]:
-    """The solvers ``solver="auto"`` tries, in order: the structure-exploiting fatrop if this
-    CasADi build has it (else ``sqpmethod``), then ipopt as the fallback."""
-    return ("fatrop" if ca.has_nlpsol("fatrop") else "sqpmethod", "ipopt")
+    """The solvers ``solver="auto"`` tries, in order: ``sqpmethod`` (SQP with ``qrqp``), then
+    ipopt as the fallback.
+
+    fatrop is faster still on long horizons, but it is not in the chain: on Chapter 3's
+    vehicle OCP (``examples.example("vehicle")``, disturbance seed 2, the solve at
+    ``k = 100``, where ipopt stops at its iteration limit) CasADi 3.8's fatrop did not
+    return within 500 s, and a solver that does not return cannot fall back (CasADi
+    issue 3857 reports the same freeze when a constraint evaluates to infinity). Choose
+    ``solver="fatrop"`` explicitly where it is known to terminate.
+    """
+    return ("sqpmethod", "ipopt")
 
 
 @dataclass(frozen=True)
@@ -42,12 +50,13 @@ class NMPCSettings:
         ``"sqpmethod"`` (SQP with the QP solver ``"qrqp"`` unless
         ``solver_options`` sets ``"qpsol"``) or ``"fatrop"`` (structure-exploiting
         interior point, if this CasADi build has it; see :func:`available_solvers`),
-        or ``"auto"``: fatrop (or sqpmethod without it) first and, when it fails,
-        ipopt from the same initial point; a solve that fell back says so in its
+        or ``"auto"``: sqpmethod first and, when it fails, ipopt from the same
+        initial point (:func:`auto_chain` says why fatrop is not in the chain); a solve that fell back says so in its
         :attr:`~etmpc.control.Solution.status` ("ipopt: Solve_Succeeded, fallback after
         fatrop: ...").
         ``max_iter`` applies to both; option groups of one solver
-        (``"ipopt.tol"``, ``"fatrop.max_iter"``) go to that solver only.
+        (``"ipopt.tol"``, ``"fatrop.max_iter"``, ``"sqpmethod.max_iter"``) go to that
+        solver only.
     solver_options : dict
         Options passed to ``casadi.nlpsol``, merged (recursively, dotted keys such
         as ``"ipopt.tol"`` allowed) over quiet defaults: ``print_time=False`` and
@@ -165,13 +174,14 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-_OWN_KEYS = {"ipopt": "ipopt", "fatrop": "fatrop"}   # nested option groups that belong to one solver
+_OWN_KEYS = {"ipopt": "ipopt", "fatrop": "fatrop", "sqpmethod": "sqpmethod"}   # option groups of one solver
 
 
 def _solver_options(settings: NMPCSettings, equality: list[bool], *, chain: bool = False,
                     warm_dual: bool = False) -> dict:
     """The ``nlpsol`` options for ``settings.solver``; with ``chain`` (one solver of ``"auto"``) the
-    option groups of the other solvers (``"ipopt.*"``, ``"fatrop.*"``) are left out; with
+    option groups of the other solvers (``"ipopt.*"``, ``"fatrop.*"``, ``"sqpmethod.*"``) are left
+    out (sqpmethod's own group is unwrapped to its top-level options); with
     ``warm_dual`` ipopt gets ``warm_start_init_point="yes"`` (under the user's options)."""
     user = _nest(settings.solver_options)
     if chain:
@@ -185,6 +195,7 @@ def _solver_options(settings: NMPCSettings, equality: list[bool], *, chain: bool
         if settings.max_iter is not None:
             opts = _merge(opts, {"ipopt": {"max_iter": int(settings.max_iter)}})
     elif settings.solver == "sqpmethod":
+        user = _merge({k: v for k, v in user.items() if k != "sqpmethod"}, user.get("sqpmethod", {}))
         qpsol = user.get("qpsol", "qrqp")
         qp_quiet: dict = {"print_time": False, "error_on_fail": False}
         if qpsol == "qrqp":
