@@ -15,7 +15,7 @@ B = np.array([[0.005], [0.1]])
 Q = np.diag([1.0, 0.5])
 R = np.array([[0.1]])
 PF = np.array([[5.0, 1.0], [1.0, 3.0]])  # not the DARE solution: the recursion matters
-TIGHT = NMPCSettings(solver_options={"ipopt.tol": 1e-12}, warm_start=False)
+TIGHT = NMPCSettings(solver="ipopt", solver_options={"ipopt.tol": 1e-12}, warm_start=False)
 
 
 def riccati_gains(A, B, Q, R, P, N):

@@ -12,7 +12,7 @@ from etmpc import MultipleShootingOCP, NMPCSettings, NonlinearMPC, QuadraticTerm
 A = np.array([[1.0, 0.1], [0.0, 1.0]])
 B = np.array([[0.005], [0.1]])
 P = 5.0 * np.eye(2)
-TIGHT = NMPCSettings(solver_options={"ipopt.tol": 1e-12})
+TIGHT = NMPCSettings(solver="ipopt", solver_options={"ipopt.tol": 1e-12})
 
 
 def lin(x, u):

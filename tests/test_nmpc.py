@@ -286,7 +286,9 @@ def test_infeasible_initial_state_for_state_constraints_raises():
         u_bounds=(-0.5, 0.5), state_constraints=lambda x: 1 - x,
     )
     assert mpc.solve([1.2]).success
-    with pytest.raises(NMPCSolveError, match=r"x = \[3\.0\], k = 4: status 'Infeasible_Problem_Detected' \(ipopt, "):
+    # the default "auto": sqpmethod fails, ipopt detects the infeasibility; both are named
+    with pytest.raises(NMPCSolveError, match=r"x = \[3\.0\], k = 4: status 'sqpmethod: .*; ipopt: "
+                                             r"Infeasible_Problem_Detected' \(ipopt, "):
         mpc.solve([3.0], k=4)
 
 
@@ -448,10 +450,10 @@ ACCEPTABLE = {"ipopt.tol": 1e-30, "ipopt.acceptable_tol": 1e-2, "ipopt.acceptabl
 
 
 def test_accept_inaccurate_decides_on_ipopts_acceptable_level():
-    ok = pendulum_mpc(N=10, solver_options=ACCEPTABLE)
+    ok = pendulum_mpc(N=10, solver="ipopt", solver_options=ACCEPTABLE)
     assert ok.settings.accept_inaccurate is True  # the default: Chapter 3's runs accept it
     assert ok.solve([0.8, 0.0]).status == "Solved_To_Acceptable_Level"
-    strict = pendulum_mpc(N=10, solver_options=ACCEPTABLE, accept_inaccurate=False)
+    strict = pendulum_mpc(N=10, solver="ipopt", solver_options=ACCEPTABLE, accept_inaccurate=False)
     with pytest.raises(NMPCSolveError, match="status 'Solved_To_Acceptable_Level'") as info:
         strict.solve([0.8, 0.0], k=3)
     assert info.value.k == 3 and info.value.iterations > 0
@@ -692,12 +694,12 @@ def test_dual_warm_start_options_and_validation():
         NMPCSettings(warm_start_dual="yes")
     with pytest.raises(ValueError, match="warm_start_dual=True needs warm_start=True"):
         NMPCSettings(warm_start=False, warm_start_dual=True)
-    st = NMPCSettings(warm_start_dual=True, solver_options={"ipopt.warm_start_bound_push": 1e-9})
+    st = NMPCSettings(solver="ipopt", warm_start_dual=True, solver_options={"ipopt.warm_start_bound_push": 1e-9})
     warm = _solver_options(st, [True], warm_dual=True)["ipopt"]
     assert warm["warm_start_init_point"] == "yes" and warm["warm_start_bound_push"] == 1e-9
     assert "warm_start_init_point" not in _solver_options(st, [True])["ipopt"]
     # the user's options win over the warm start's
-    st = NMPCSettings(warm_start_dual=True, solver_options={"ipopt.warm_start_init_point": "no"})
+    st = NMPCSettings(solver="ipopt", warm_start_dual=True, solver_options={"ipopt.warm_start_init_point": "no"})
     assert _solver_options(st, [True], warm_dual=True)["ipopt"]["warm_start_init_point"] == "no"
     # sqpmethod and fatrop take the multipliers without extra options
     for solver in ("sqpmethod", "fatrop"):

@@ -46,14 +46,18 @@ class NMPCSettings:
     Attributes
     ----------
     solver : str
-        CasADi NLP solver: ``"ipopt"`` (interior point, default),
+        CasADi NLP solver: ``"ipopt"`` (interior point),
         ``"sqpmethod"`` (SQP with the QP solver ``"qrqp"`` unless
         ``solver_options`` sets ``"qpsol"``) or ``"fatrop"`` (structure-exploiting
         interior point, if this CasADi build has it; see :func:`available_solvers`),
-        or ``"auto"``: sqpmethod first and, when it fails, ipopt from the same
+        or ``"auto"`` (the default): sqpmethod first and, when it fails, ipopt from the same
         initial point (:func:`auto_chain` says why fatrop is not in the chain); a solve that fell back says so in its
         :attr:`~etmpc.control.Solution.status` ("ipopt: Solve_Succeeded, fallback after
         fatrop: ...").
+        The book's examples set ``solver="ipopt"``: their printed results were
+        computed with it, and the local solution an NLP solver ends in is part of a
+        result (on Chapter 3's perturbed vehicle, sqpmethod alone and ipopt fail at
+        different seeds).
         ``max_iter`` applies to both; option groups of one solver
         (``"ipopt.tol"``, ``"fatrop.max_iter"``, ``"sqpmethod.max_iter"``) go to that
         solver only.
@@ -105,7 +109,7 @@ class NMPCSettings:
     50
     """
 
-    solver: str = "ipopt"
+    solver: str = "auto"
     solver_options: dict = field(default_factory=dict)
     warm_start: bool = True
     warm_start_dual: bool = False

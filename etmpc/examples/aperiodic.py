@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .._validation import check_choice
-from ..control import CorrectedMPC, NonlinearMPC
+from ..control import CorrectedMPC, NMPCSettings, NonlinearMPC
 from ..simulate import ClosedLoopResult, simulate, uniform_ball
 from ..theory import Ch05Constants, ch05_constants
 from ..triggering import CorrectedTrigger
@@ -180,7 +180,8 @@ def make_aperiodic(p: AperiodicParameters) -> AperiodicExample:
         stage_cost=lambda x, u: ca.bilin(Pm, x, x) + ca.bilin(Rm, u, u),
         terminal_cost=lambda x: ca.bilin(Pm, x, x),
         u_bounds=(-(p.u_max - p.gamma_u), p.u_max - p.gamma_u),
-        state_constraints=lambda x: ca.vertcat(p.x_max - x, p.x_max + x), tightening=margins)
+        state_constraints=lambda x: ca.vertcat(p.x_max - x, p.x_max + x), tightening=margins,
+        settings=NMPCSettings(solver="ipopt"))
     alpha = min(p.p_weight, p.r_weight)       # F = x'Px + u'Ru >= min(p, r) ||(x, u)||^2
     return AperiodicExample(params=p, A=A, B=B, constants=consts,
                             C2_derived=c2_derived(L_Fx, L_V, L_fx, L_fu, L_Fu, p.gamma_u, p.N),

@@ -18,7 +18,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..analysis import CertifiedBound, TerminalIngredients, jacobian_lipschitz, terminal_ingredients
-from ..control import NonlinearMPC, QuadraticStageCost, QuadraticTerminalCost
+from ..control import NMPCSettings, NonlinearMPC, QuadraticStageCost, QuadraticTerminalCost
 from ..models import CoupledPendulums, linearize, state_jacobian
 from ..simulate import Agent, DecentralizedResult, simulate_decentralized
 from ..theory import L_Z_sequence
@@ -132,7 +132,8 @@ class PendulumsExample:
         """A fresh NMPC (3.35) for one agent, on its own model ``f_s``."""
         u_max = self.plant.u_max
         return NonlinearMPC(self.f_s, 2, 1, self.params.N, self.stage, self.V, u_bounds=(-u_max, u_max),
-                            terminal_set=self.V, terminal_level=self.term.alpha_v)
+                            terminal_set=self.V, terminal_level=self.term.alpha_v,
+                            settings=NMPCSettings(solver="ipopt"))
 
     def cost(self, result: DecentralizedResult) -> float:
         """``sum_s sum_k L_s`` over both agents."""

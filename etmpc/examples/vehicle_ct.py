@@ -510,7 +510,7 @@ def _ocp(ex: VehicleCT, gamma: str, terminal_set: bool) -> ContinuousNMPC:
         u_bounds=([-p.v_bar, -p.omega_bar], [p.v_bar, p.omega_bar]),
         input_constraints=ex.input_constraint, state_constraints=ex.g,
         tightening=None if rate is None else (lambda t: rate * t),
-        settings=NMPCSettings(max_iter=p.max_iter, solver_options={"ipopt.tol": 1e-6}), **kw)
+        settings=NMPCSettings(solver="ipopt", max_iter=p.max_iter, solver_options={"ipopt.tol": 1e-6}), **kw)
 
 
 def _signed(p: VehicleCTParameters):
