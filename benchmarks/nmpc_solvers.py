@@ -424,12 +424,20 @@ def bench(ocp: OCP, repeats: int, steps: int, peer_steps: int, peers: tuple, pee
         bare = f"bare {solver}" if solver != "auto" else f"bare {auto_chain()[0]}"  # auto's first solver
         if bare in medians:
             figures["overhead_etmpc_over_bare"][solver] = spread(ratios(medians, bare)[f"etmpc {solver}"])
+    # etmpc's default setting against the fastest bare setup of each repeat (issue 13's target: <= 1.3)
+    default = f"etmpc {NMPCSettings().solver}"
+    bare_names = [c for c in medians if c.startswith("bare ")]
+    per_repeat = np.array([medians[c] for c in bare_names], float)          # (bare setups, repeats)
+    fastest = np.nanmin(per_repeat, axis=0)
+    figures["default_over_fastest_bare"] = {default: spread(np.asarray(medians[default], float) / fastest)}
+    fastest_names = [bare_names[i] for i in np.nanargmin(per_repeat, axis=0)]
     ref = np.asarray(costs["etmpc ipopt"], float)
     cost_diff = {c: float(np.nanmax(np.abs(np.asarray(v, float) - ref) / np.maximum(np.abs(ref), 1e-12)))
                  for c, v in costs.items() if len(v) == len(ref)}
     return {"problem": ocp.name, "states": len(states), "repeats": repeats, "figures": figures,
             "not_successful_solves_all_repeats": failures, "solves_per_case_all_repeats": repeats * len(states), "max_relative_cost_difference_to_etmpc_ipopt": cost_diff,
-            "iterations": {c: spread(v) for c, v in iters.items() if v}, "peers": peer_notes}
+            "iterations": {c: spread(v) for c, v in iters.items() if v}, "peers": peer_notes,
+            "default_setting": {"case": default, "fastest_bare_per_repeat": fastest_names}}
 
 
 def run(quick: bool = False, repeats: int | None = None, steps: int | None = None,

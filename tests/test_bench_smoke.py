@@ -90,6 +90,10 @@ def test_the_figures_each_benchmark_promises(written):
         f = problem["figures"]
         assert "bare ipopt" in f["seconds_per_solve"] and "ipopt" in f["overhead_etmpc_over_bare"]
         assert "auto" in f["overhead_etmpc_over_bare"]   # against bare sqpmethod, auto's first solver
+        assert f["default_over_fastest_bare"]["etmpc auto"]["median"] > 0   # the default setting
+        d = problem["default_setting"]
+        assert d["case"] == "etmpc auto"
+        assert set(d["fastest_bare_per_repeat"]) <= {"bare ipopt", "bare sqpmethod", "bare fatrop"}
     scaling = json.loads((out / "scaling.json").read_text())["results"]
     assert set(scaling) == {"horizon", "agents", "failures_all_repeats"}
     for key in ("horizon", "agents"):
