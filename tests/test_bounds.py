@@ -79,3 +79,23 @@ def test_bad_arguments():
         lipschitz_bound(lambda x, u: x, 1, 1, [0], [1], [0], [1], wrt="z")
     b = certified_max_norm(M, [0, 0], [1, 2])
     assert isinstance(b, CertifiedBound) and b.lower == pytest.approx(2.0) and b.upper == pytest.approx(2.0)
+
+
+def test_interval_eval_decodes_a_function_once_and_gives_the_same_bounds():
+    """The decoded program is cached per function; the bounds are those of a fresh decode."""
+    import casadi as ca
+
+    from etmpc.analysis import bounds
+
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("f", [x], [ca.vertcat(x[0] * x[1], ca.sin(x[0]) / (2 + x[1] ** 2))])
+    lo, hi = np.array([[-1.0, 0.5], [0.0, -3.0]]), np.array([[2.0, 1.5], [0.1, 3.0]])
+    first = bounds.interval_eval(fn, lo, hi)
+    assert bounds._PROGRAMS[id(fn)][0] is fn
+    bounds._PROGRAMS.clear()
+    again = bounds.interval_eval(fn, lo, hi)
+    assert all(np.array_equal(a, b) for a, b in zip(first, again))
+    # 0 * inf inside a product is 0, not NaN (the general form of the product)
+    inv = ca.Function("g", [x], [x[0] * (1 / x[1])])
+    l, h = bounds.interval_eval(inv, [[0.0, -1.0]], [[0.0, 1.0]])
+    assert l[0, 0, 0] <= 0.0 <= h[0, 0, 0] and not np.isnan(l).any()

@@ -49,9 +49,13 @@ def _up(x: np.ndarray) -> np.ndarray:
 
 
 def _mul(a, b, c, d):
-    p = np.stack([a * c, a * d, b * c, b * d])
-    p = np.where(np.isnan(p), 0.0, p)  # 0 * inf inside an interval product
-    return p.min(0), p.max(0)
+    p1, p2, p3, p4 = a * c, a * d, b * c, b * d
+    if np.isnan(p1 + p2 + p3 + p4).any():   # 0 * inf (or inf - inf in the test): the general form
+        p = np.stack([p1, p2, p3, p4])
+        p = np.where(np.isnan(p), 0.0, p)  # 0 * inf inside an interval product
+        return p.min(0), p.max(0)
+    return (np.minimum(np.minimum(p1, p2), np.minimum(p3, p4)),
+            np.maximum(np.maximum(p1, p2), np.maximum(p3, p4)))
 
 
 def _inv(c, d):
@@ -126,6 +130,53 @@ def _binary(op, a, b, c, d):
     raise NotImplementedError(f"interval evaluation of CasADi operation {op} is not implemented")
 
 
+_K_CONST, _K_INPUT, _K_OUTPUT, _K_UNARY, _K_BINARY = range(5)
+_PROGRAMS: dict[int, tuple] = {}
+
+
+def _program(fn: ca.Function) -> tuple[list, int, ca.Sparsity]:
+    """The instructions of ``fn`` decoded once (``(kind, op, out, in0, in1, constant)``), its
+    work vector size and output sparsity; cached per function object (the function is kept
+    with its entry, so its ``id`` is not reused while the entry exists)."""
+    hit = _PROGRAMS.get(id(fn))
+    if hit is not None and hit[0] is fn:
+        return hit[1]
+    program = []
+    for k in range(fn.n_instructions()):
+        op = fn.instruction_id(k)
+        i_in, i_out = fn.instruction_input(k), fn.instruction_output(k)
+        if op == ca.OP_CONST:
+            program.append((_K_CONST, op, i_out[0], 0, 0, fn.instruction_constant(k)))
+        elif op == ca.OP_INPUT:
+            program.append((_K_INPUT, op, i_out[0], i_in[1], 0, None))
+        elif op == ca.OP_OUTPUT:
+            program.append((_K_OUTPUT, op, i_out[1], i_in[0], 0, None))
+        elif op in _UNARY:
+            program.append((_K_UNARY, _UNARY[op], i_out[0], i_in[0], 0, None))
+        else:
+            program.append((_K_BINARY, op, i_out[0], i_in[0], i_in[1], None))
+    entry = (program, fn.sz_w(), fn.sparsity_out(0))
+    _PROGRAMS[id(fn)] = (fn, entry)
+    return entry
+
+
+def _run_program(program: list, lo, hi, wl, wh, ol, oh) -> None:
+    """Evaluate a decoded program on the boxes (work vectors ``wl``/``wh``, outputs ``ol``/``oh``)."""
+    for kind, op, o, i0, i1, v in program:
+        if kind == _K_CONST:
+            wl[o], wh[o] = v, v
+        elif kind == _K_INPUT:
+            wl[o], wh[o] = lo[:, i0], hi[:, i0]
+        elif kind == _K_OUTPUT:
+            ol[o], oh[o] = wl[i0], wh[i0]
+        else:
+            if kind == _K_UNARY:
+                rl, rh = op(wl[i0], wh[i0])
+            else:
+                rl, rh = _binary(op, wl[i0], wh[i0], wl[i1], wh[i1])
+            wl[o], wh[o] = _down(np.minimum(rl, rh)), _up(np.maximum(rl, rh))
+
+
 def interval_eval(fn: ca.Function, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of every output entry of an SX function over boxes ``[lo, hi]``.
 
@@ -161,28 +212,13 @@ def interval_eval(fn: ca.Function, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     if np.any(lo > hi):
         raise ValueError("lo must be <= hi entrywise")
     B = lo.shape[0]
-    wl = np.zeros((fn.sz_w(), B))
-    wh = np.zeros((fn.sz_w(), B))
-    out_sp = fn.sparsity_out(0)
+    program, n_work, out_sp = _program(fn)
+    wl = np.zeros((n_work, B))
+    wh = np.zeros((n_work, B))
     ol = np.zeros((out_sp.nnz(), B))
     oh = np.zeros((out_sp.nnz(), B))
-    for k in range(fn.n_instructions()):
-        op = fn.instruction_id(k)
-        i_in, i_out = fn.instruction_input(k), fn.instruction_output(k)
-        if op == ca.OP_CONST:
-            v = fn.instruction_constant(k)
-            wl[i_out[0]], wh[i_out[0]] = v, v
-        elif op == ca.OP_INPUT:
-            wl[i_out[0]], wh[i_out[0]] = lo[:, i_in[1]], hi[:, i_in[1]]
-        elif op == ca.OP_OUTPUT:
-            ol[i_out[1]], oh[i_out[1]] = wl[i_in[0]], wh[i_in[0]]
-        else:
-            a, b = wl[i_in[0]], wh[i_in[0]]
-            if op in _UNARY:
-                rl, rh = _UNARY[op](a, b)
-            else:
-                rl, rh = _binary(op, a, b, wl[i_in[1]], wh[i_in[1]])
-            wl[i_out[0]], wh[i_out[0]] = _down(np.minimum(rl, rh)), _up(np.maximum(rl, rh))
+    with np.errstate(invalid="ignore"):   # 0 * inf and inf - inf are handled where they arise
+        _run_program(program, lo, hi, wl, wh, ol, oh)
     rows, cols = out_sp.size()
     dl = np.zeros((B, rows, cols))
     dh = np.zeros((B, rows, cols))
