@@ -54,10 +54,11 @@ class NMPCSettings:
         initial point (:func:`auto_chain` says why fatrop is not in the chain); a solve that fell back says so in its
         :attr:`~etmpc.control.Solution.status` ("ipopt: Solve_Succeeded, fallback after
         fatrop: ...").
-        The book's examples set ``solver="ipopt"``: their printed results were
-        computed with it, and the local solution an NLP solver ends in is part of a
-        result (on Chapter 3's perturbed vehicle, sqpmethod alone and ipopt fail at
-        different seeds).
+        The book's examples with non-convex OCPs set ``solver="ipopt"``: their
+        printed results were computed with it, and the local solution an NLP solver
+        ends in is part of a result (on Chapter 3's perturbed vehicle, sqpmethod
+        alone and ipopt fail at different seeds). Chapter 5's example, a strictly
+        convex QP with a unique optimum, uses ``"auto"``.
         ``max_iter`` applies to both; option groups of one solver
         (``"ipopt.tol"``, ``"fatrop.max_iter"``, ``"sqpmethod.max_iter"``) go to that
         solver only.

@@ -181,7 +181,10 @@ def make_aperiodic(p: AperiodicParameters) -> AperiodicExample:
         terminal_cost=lambda x: ca.bilin(Pm, x, x),
         u_bounds=(-(p.u_max - p.gamma_u), p.u_max - p.gamma_u),
         state_constraints=lambda x: ca.vertcat(p.x_max - x, p.x_max + x), tightening=margins,
-        settings=NMPCSettings(solver="ipopt"))
+        # a strictly convex QP (linear model, P, R > 0, boxes): its optimum is unique, so the
+        # solver cannot change which solution a run takes, only how fast it is found; the
+        # default "auto" (sqpmethod with qrqp, ipopt if it fails) solves it in one SQP step
+        settings=NMPCSettings(solver="auto"))
     alpha = min(p.p_weight, p.r_weight)       # F = x'Px + u'Ru >= min(p, r) ||(x, u)||^2
     return AperiodicExample(params=p, A=A, B=B, constants=consts,
                             C2_derived=c2_derived(L_Fx, L_V, L_fx, L_fu, L_Fu, p.gamma_u, p.N),
