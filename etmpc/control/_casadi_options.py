@@ -57,8 +57,10 @@ class NMPCSettings:
         The book's examples with non-convex OCPs set ``solver="ipopt"``: their
         printed results were computed with it, and the local solution an NLP solver
         ends in is part of a result (on Chapter 3's perturbed vehicle, sqpmethod
-        alone and ipopt fail at different seeds). Chapter 5's example, a strictly
-        convex QP with a unique optimum, uses ``"auto"``.
+        alone and ipopt fail at different seeds; Chapter 7's unicycle ends in other
+        local solutions). Chapter 5's example, a strictly convex QP with a unique
+        optimum, uses ``"auto"``, and so does Chapter 6's, whose printed results were
+        checked to be the same with ipopt alone.
         ``max_iter`` applies to both; option groups of one solver
         (``"ipopt.tol"``, ``"fatrop.max_iter"``, ``"sqpmethod.max_iter"``) go to that
         solver only.

@@ -525,7 +525,9 @@ def make_chen_allgower(p: ChenAllgowerParameters) -> ChenAllgower:
         u_bounds=([-p.u_max], [p.u_max]), state_constraints=ex.g,
         tightening=lambda t: ch06.gamma(t, gamma_sup, L_f),
         terminal_set=lambda x: ca.bilin(ca.DM(P), x, x), terminal_level=alpha_Ef,
-        settings=NMPCSettings(solver="ipopt", max_iter=p.max_iter, solver_options={"ipopt.tol": 1e-8}))
+        # the default "auto" (sqpmethod, ipopt with tol 1e-8 if it fails): Chapter 6's page was
+        # re-executed with it and with ipopt alone, and every printed result is the same
+        settings=NMPCSettings(solver="auto", max_iter=p.max_iter, solver_options={"ipopt.tol": 1e-8}))
     object.__setattr__(ex, "ocp", ocp)
     return ex
 
