@@ -27,9 +27,10 @@ book-strict: $(STAMP)
 	$(JB) build . --all -W -n --keep-going
 
 # The whole suite, on both cores (pytest-xdist, one file per worker: a notebook runs
-# in one kernel). The browser test reads _build/html, so the book is built first.
+# in one kernel). The notebooks are collected first, so the longest files start first.
+# The browser test reads _build/html, so the book is built first.
 test: book
-	$(PY) -m pytest tests etmpc book --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=600 \
+	$(PY) -m pytest book tests etmpc --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=600 \
 		-q -rs -n 2 --dist loadfile --ignore=tests/test_pdf.py
 
 unit: $(STAMP)
