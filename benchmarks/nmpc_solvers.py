@@ -14,11 +14,12 @@ shifted by one step):
 
 * ``etmpc <solver>``: :class:`etmpc.NonlinearMPC` with ``NMPCSettings(solver=...)``
   for ``ipopt``, ``sqpmethod``, ``fatrop`` (if this CasADi build has it) and
-  ``auto`` (fatrop first, ipopt when it fails);
+  ``auto``, the default (sqpmethod first, ipopt when it fails);
 * ``bare <solver>``: the same NLP written directly with CasADi (``nlpsol`` on SX
   symbols, the same stage-wise variable layout ``[x_0; u_0; x_1; ..; x_N]``, the
   same quiet options, the same shifted warm start) -- what a user of CasADi
-  alone would write; ``auto`` is compared with bare fatrop;
+  alone would write; ``auto`` is compared with bare sqpmethod, and the default
+  with the fastest bare setup of each repeat;
 * peers, when installed: do-mpc (``do_mpc.controller.MPC`` on a discrete-time
   model; unicycle only: do-mpc's nonlinear constraints hold at ``x_0..x_{N-1}``,
   not ``x_1..x_N``, and it has no level-set terminal constraint for the arm)

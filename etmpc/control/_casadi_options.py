@@ -33,7 +33,7 @@ def auto_chain() -> tuple[str, ...]:
     vehicle OCP (``examples.example("vehicle")``, disturbance seed 2, the solve at
     ``k = 100``, where ipopt stops at its iteration limit) CasADi 3.8's fatrop did not
     return within 500 s, and a solver that does not return cannot fall back (CasADi
-    issue 3857 reports the same freeze when a constraint evaluates to infinity). Choose
+    issue 3857 reports a similar freeze, when a constraint evaluates to infinity). Choose
     ``solver="fatrop"`` explicitly where it is known to terminate.
     """
     return ("sqpmethod", "ipopt")
@@ -50,10 +50,11 @@ class NMPCSettings:
         ``"sqpmethod"`` (SQP with the QP solver ``"qrqp"`` unless
         ``solver_options`` sets ``"qpsol"``) or ``"fatrop"`` (structure-exploiting
         interior point, if this CasADi build has it; see :func:`available_solvers`),
-        or ``"auto"`` (the default): sqpmethod first and, when it fails, ipopt from the same
-        initial point (:func:`auto_chain` says why fatrop is not in the chain); a solve that fell back says so in its
+        or ``"auto"`` (the default): sqpmethod first and, when it fails, ipopt from
+        the same initial point (:func:`auto_chain` says why fatrop is not in the
+        chain); a solve that fell back says so in its
         :attr:`~etmpc.control.Solution.status` ("ipopt: Solve_Succeeded, fallback after
-        fatrop: ...").
+        sqpmethod: ...").
         The book's examples with non-convex OCPs set ``solver="ipopt"``: their
         printed results were computed with it, and the local solution an NLP solver
         ends in is part of a result (on Chapter 3's perturbed vehicle, sqpmethod
