@@ -40,12 +40,12 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "book" / "_tools"))
-from local_browser import CHROMIUM_ARGS, IMAGE_PROBE, is_local, offline_guard, serve  # noqa: E402 - shared with book/_tools/build_pdf.py
+from local_browser import (  # noqa: E402 - shared with book/_tools/build_pdf.py
+    CHROMIUM_ARGS, IMAGE_PROBE, MATH_PROBE, MATH_SELECTOR, is_local, offline_guard, serve)
 HTML_DIR = Path(os.environ.get("ETMPC_HTML_DIR") or REPO / "_build" / "html").resolve()
 SCREENSHOT_DIR = HTML_DIR.parent
 
 EXCLUDED_PAGES = {"search.html", "genindex.html"}
-MATH_SELECTOR = "span.math, div.math"
 _MATH_CLASS_RE = re.compile(r'<(?:span|div)\b[^>]*\bclass="(?:[^"]*\s)?math(?:\s[^"]*)?"')
 
 # Uncaught page errors that are known, harmless upstream bugs. Keep this list
@@ -154,69 +154,8 @@ def browser(chromium_path):
 
 
 # --------------------------------------------------------------------------
-# in-page probes
+# in-page probes (MATH_PROBE and IMAGE_PROBE: local_browser.py)
 # --------------------------------------------------------------------------
-
-_MATH_PROBE = r"""
-async (args) => {
-  const [selector, timeoutMs] = args;
-  const sleep = (ms) => new Promise(r => setTimeout(r, ms));
-  const timeout = (ms, what) => new Promise((_, rej) =>
-      setTimeout(() => rej(new Error('timed out after ' + ms + ' ms waiting for ' + what)), ms));
-  const t0 = Date.now();
-  while (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) {
-    if (Date.now() - t0 > timeoutMs) {
-      return {ok: false, error: 'MathJax never loaded (window.MathJax=' +
-              (window.MathJax ? JSON.stringify(Object.keys(window.MathJax)) : 'undefined') + ')'};
-    }
-    await sleep(50);
-  }
-  try {
-    await Promise.race([MathJax.startup.promise, timeout(timeoutMs, 'MathJax.startup.promise')]);
-    await Promise.race([document.fonts.ready, timeout(timeoutMs, 'document.fonts.ready')]);
-  } catch (e) {
-    return {ok: false, error: String(e)};
-  }
-  // Top-level math elements only (a .math inside a .math is the same formula).
-  const all = Array.from(document.querySelectorAll(selector));
-  const math = all.filter(el => !(el.parentElement && el.parentElement.closest(selector)));
-  const perElement = math.map(el => el.querySelectorAll('mjx-container').length);
-  const bad = [];
-  math.forEach((el, i) => {
-    if (perElement[i] !== 1) {
-      bad.push({containers: perElement[i], text: el.textContent.trim().slice(0, 120)});
-    }
-  });
-  const containers = document.querySelectorAll('mjx-container').length;
-  const merrors = Array.from(document.querySelectorAll('mjx-merror')).map(
-      e => (e.getAttribute('data-mjx-error') || e.textContent).slice(0, 200));
-  // The noundefined extension (in tex-chtml.js) renders an unknown macro as
-  // red text instead of an error: find those in the internal MathML.
-  const undefinedMacros = [];
-  try {
-    for (const item of MathJax.startup.document.math) {
-      const mml = MathJax.startup.toMML(item.root);
-      const re = /<mtext mathcolor="[^"]*">(\\[A-Za-z@]+)<\/mtext>/g;
-      let m;
-      while ((m = re.exec(mml)) !== null) undefinedMacros.push(m[1]);
-    }
-  } catch (e) {
-    undefinedMacros.push('(could not inspect MathML: ' + e + ')');
-  }
-  const fontErrors = Array.from(document.fonts)
-      .filter(f => f.status === 'error').map(f => f.family);
-  return {
-    ok: true,
-    version: MathJax.version,
-    mathElements: math.length,
-    containers: containers,
-    bad: bad,
-    merrors: merrors,
-    undefinedMacros: undefinedMacros,
-    fontErrors: fontErrors,
-  };
-}
-"""
 
 # TeX that reached the reader as plain text: e.g. a top-level \begin{align}
 # without myst's "amsmath" extension, or \(..\) in a page without MathJax.
@@ -324,7 +263,7 @@ if PAGES:
                 if mj_failed:
                     res = {"ok": False, "error": f"MathJax script did not load: {mj_failed}"}
                 else:
-                    res = page.evaluate(_MATH_PROBE, [MATH_SELECTOR, MATHJAX_TIMEOUT_MS])
+                    res = page.evaluate(MATH_PROBE, [MATH_SELECTOR, MATHJAX_TIMEOUT_MS])
                 if not res["ok"]:
                     problems.append(f"MathJax: {res['error']} ({n_math} math elements on page)")
                 else:

@@ -43,7 +43,8 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from local_browser import CHROMIUM_ARGS, IMAGE_PROBE, is_local, offline_guard, serve  # noqa: E402 - the same folder
+from local_browser import (  # noqa: E402 - the same folder
+    CHROMIUM_ARGS, IMAGE_PROBE, MATH_PROBE, MATH_SELECTOR, is_local, offline_guard, serve)
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_WORK_DIR = REPO / "_build" / "pdf"
@@ -159,39 +160,6 @@ _PREPARE_JS = r"""
 }
 """
 
-_MATHJAX_JS = r"""
-async (timeoutMs) => {
-  const sleep = (ms) => new Promise(r => setTimeout(r, ms));
-  const timeout = (ms, what) => new Promise((_, rej) =>
-      setTimeout(() => rej(new Error('timed out after ' + ms + ' ms waiting for ' + what)), ms));
-  const selector = 'span.math, div.math';
-  const all = Array.from(document.querySelectorAll(selector));
-  const math = all.filter(el => !(el.parentElement && el.parentElement.closest(selector)));
-  if (math.length === 0) return {ok: true, mathElements: 0, bad: [], merrors: []};
-  const t0 = Date.now();
-  while (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) {
-    if (Date.now() - t0 > timeoutMs) return {ok: false, error: 'MathJax never loaded'};
-    await sleep(100);
-  }
-  try {
-    await Promise.race([MathJax.startup.promise, timeout(timeoutMs, 'MathJax.startup.promise')]);
-    await Promise.race([document.fonts.ready, timeout(timeoutMs, 'document.fonts.ready')]);
-  } catch (e) {
-    return {ok: false, error: String(e)};
-  }
-  const bad = [];
-  math.forEach(el => {
-    const n = el.querySelectorAll('mjx-container').length;
-    if (n !== 1) bad.push(n + ' containers: ' + el.textContent.trim().slice(0, 100));
-  });
-  const merrors = Array.from(document.querySelectorAll('mjx-merror')).map(
-      e => (e.getAttribute('data-mjx-error') || e.textContent).slice(0, 200));
-  const fontErrors = Array.from(document.fonts)
-      .filter(f => f.status === 'error').map(f => f.family);
-  return {ok: true, mathElements: math.length, bad: bad, merrors: merrors,
-          fontErrors: fontErrors};
-}
-"""
 
 
 
@@ -406,7 +374,9 @@ def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
             if mj_failed:
                 raise PdfBuildError(f"MathJax did not load: {mj_failed[:5]}")
             _log("waiting for MathJax to typeset")
-            mj = page.evaluate(_MATHJAX_JS, MATHJAX_TIMEOUT_MS)
+            mj = (page.evaluate(MATH_PROBE, [MATH_SELECTOR, MATHJAX_TIMEOUT_MS])
+                  if page.locator(MATH_SELECTOR).count() else
+                  {"ok": True, "mathElements": 0, "bad": [], "merrors": []})
             if not mj["ok"]:
                 problems.append(f"MathJax: {mj['error']}")
             else:

@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import urlsplit
 
-__all__ = ["CHROMIUM_ARGS", "IMAGE_PROBE", "is_local", "offline_guard", "serve"]
+__all__ = ["CHROMIUM_ARGS", "IMAGE_PROBE", "MATH_PROBE", "MATH_SELECTOR", "is_local", "offline_guard", "serve"]
 
 CHROMIUM_ARGS = [
     "--no-sandbox",
@@ -61,6 +61,75 @@ async (timeoutMs) => {
 }
 """
 
+
+# The formulas of a page (top-level elements only: a .math inside a .math is the
+# same formula).
+MATH_SELECTOR = "span.math, div.math"
+
+# page.evaluate(MATH_PROBE, [MATH_SELECTOR, timeout_ms]): waits for MathJax to load and
+# finish typesetting and the web fonts; returns {ok, error} or {ok, version,
+# mathElements, containers, bad (elements without exactly one mjx-container),
+# merrors, undefinedMacros (the noundefined extension's red text), fontErrors}.
+MATH_PROBE = r"""
+async (args) => {
+  const [selector, timeoutMs] = args;
+  const sleep = (ms) => new Promise(r => setTimeout(r, ms));
+  const timeout = (ms, what) => new Promise((_, rej) =>
+      setTimeout(() => rej(new Error('timed out after ' + ms + ' ms waiting for ' + what)), ms));
+  const t0 = Date.now();
+  while (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) {
+    if (Date.now() - t0 > timeoutMs) {
+      return {ok: false, error: 'MathJax never loaded (window.MathJax=' +
+              (window.MathJax ? JSON.stringify(Object.keys(window.MathJax)) : 'undefined') + ')'};
+    }
+    await sleep(50);
+  }
+  try {
+    await Promise.race([MathJax.startup.promise, timeout(timeoutMs, 'MathJax.startup.promise')]);
+    await Promise.race([document.fonts.ready, timeout(timeoutMs, 'document.fonts.ready')]);
+  } catch (e) {
+    return {ok: false, error: String(e)};
+  }
+  // Top-level math elements only (a .math inside a .math is the same formula).
+  const all = Array.from(document.querySelectorAll(selector));
+  const math = all.filter(el => !(el.parentElement && el.parentElement.closest(selector)));
+  const perElement = math.map(el => el.querySelectorAll('mjx-container').length);
+  const bad = [];
+  math.forEach((el, i) => {
+    if (perElement[i] !== 1) {
+      bad.push({containers: perElement[i], text: el.textContent.trim().slice(0, 120)});
+    }
+  });
+  const containers = document.querySelectorAll('mjx-container').length;
+  const merrors = Array.from(document.querySelectorAll('mjx-merror')).map(
+      e => (e.getAttribute('data-mjx-error') || e.textContent).slice(0, 200));
+  // The noundefined extension (in tex-chtml.js) renders an unknown macro as
+  // red text instead of an error: find those in the internal MathML.
+  const undefinedMacros = [];
+  try {
+    for (const item of MathJax.startup.document.math) {
+      const mml = MathJax.startup.toMML(item.root);
+      const re = /<mtext mathcolor="[^"]*">(\\[A-Za-z@]+)<\/mtext>/g;
+      let m;
+      while ((m = re.exec(mml)) !== null) undefinedMacros.push(m[1]);
+    }
+  } catch (e) {
+    undefinedMacros.push('(could not inspect MathML: ' + e + ')');
+  }
+  const fontErrors = Array.from(document.fonts)
+      .filter(f => f.status === 'error').map(f => f.family);
+  return {
+    ok: true,
+    version: MathJax.version,
+    mathElements: math.length,
+    containers: containers,
+    bad: bad,
+    merrors: merrors,
+    undefinedMacros: undefinedMacros,
+    fontErrors: fontErrors,
+  };
+}
+"""
 
 
 def is_local(url: str) -> bool:

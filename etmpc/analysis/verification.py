@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from .._validation import as_vector
 
 __all__ = ["OptimalCostCache"]
@@ -66,7 +64,7 @@ class OptimalCostCache:
 
     def __call__(self, x: Any) -> float:
         x = as_vector("x", x)
-        key = x.astype(np.float64).tobytes()
+        key = x.tobytes()   # as_vector gives float64
         self.calls += 1
         if key not in self._values:
             self._values[key] = float(self.mpc.solve(x).cost)

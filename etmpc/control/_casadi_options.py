@@ -182,7 +182,7 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-_OWN_KEYS = {"ipopt": "ipopt", "fatrop": "fatrop", "sqpmethod": "sqpmethod"}   # option groups of one solver
+_SOLVER_GROUPS = frozenset({"ipopt", "fatrop", "sqpmethod"})   # option groups that belong to one solver
 
 
 def _solver_options(settings: NMPCSettings, equality: list[bool], *, chain: bool = False,
@@ -193,7 +193,7 @@ def _solver_options(settings: NMPCSettings, equality: list[bool], *, chain: bool
     ``warm_dual`` ipopt gets ``warm_start_init_point="yes"`` (under the user's options)."""
     user = _nest(settings.solver_options)
     if chain:
-        user = {key: v for key, v in user.items() if _OWN_KEYS.get(key, settings.solver) == settings.solver}
+        user = {key: v for key, v in user.items() if key not in _SOLVER_GROUPS or key == settings.solver}
     common = {"print_time": False, "record_time": True, "error_on_fail": False}
     if settings.solver == "ipopt":
         opts = _merge(common, {"ipopt": {"print_level": 0, "sb": "yes"}})
