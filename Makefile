@@ -9,9 +9,9 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.etmpc-installed
 JB      = $(VENV)/bin/jupyter-book
 
-.PHONY: book book-strict test unit nbval browser bench pdf clean
+.PHONY: book book-strict test lint unit nbval browser bench pdf clean
 
-$(STAMP): requirements.txt pyproject.toml
+$(STAMP): requirements.txt pyproject.toml etmpc/__init__.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
@@ -28,10 +28,14 @@ book-strict: $(STAMP)
 
 # The whole suite, on both cores (pytest-xdist, one file per worker: a notebook runs
 # in one kernel). The notebooks are collected first, so the longest files start first.
-# The browser test reads _build/html, so the book is built first.
-test: book
+# The browser test reads _build/html, so the book is built first; ruff first of all.
+test: lint book
 	$(PY) -m pytest book tests etmpc --doctest-modules --nbval --nbval-current-env --nbval-cell-timeout=600 \
 		-q -rs -n 2 --dist loadfile --ignore=tests/test_pdf.py
+
+# ruff: pyflakes, bugbear, blind except, line length (configuration in pyproject.toml).
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 unit: $(STAMP)
 	$(PY) -m pytest tests etmpc --doctest-modules -q --ignore=tests/test_browser.py --ignore=tests/test_pdf.py

@@ -33,6 +33,10 @@ __version__ = "0.1.0"
 
 import sys as _sys
 
+from ._determinism import pin_threads as _pin_threads
+
+_pin_threads()   # the same BLAS/OpenMP threads in every process (etmpc._determinism), before numpy loads
+
 from .errors import *  # noqa: F401,F403
 from .linalg import *  # noqa: F401,F403
 from .models import *  # noqa: F401,F403

@@ -99,3 +99,126 @@ def test_interval_eval_decodes_a_function_once_and_gives_the_same_bounds():
     inv = ca.Function("g", [x], [x[0] * (1 / x[1])])
     l, h = bounds.interval_eval(inv, [[0.0, -1.0]], [[0.0, 1.0]])
     assert l[0, 0, 0] <= 0.0 <= h[0, 0, 0] and not np.isnan(l).any()
+
+
+# ---------------------------------------------------------------- issue 20, section 1: soundness
+
+@pytest.mark.parametrize("f", [
+    lambda x, u: np.array([np.sin(float(x[0]))]),                   # float() of a symbol is NaN, silently
+    lambda x, u: np.sin(np.asarray(x[0], dtype=float)) + 0 * x,     # np.asarray(..., float) of a symbol too
+    lambda x, u: x if float(x[0]) > 0 else -x,                      # a branch on a symbol's value: one branch
+])
+def test_a_model_that_tracing_does_not_see_is_refused(f):
+    """Before: ``upper`` about 5e-324 for ``sin(float(x))`` (true constant 1); after: TypeError."""
+    with pytest.raises(TypeError, match="CasADi-compatible operations"):
+        lipschitz_bound(f, 1, 1, [-1.0], [1.0], [0.0], [0.0])
+
+
+def test_the_cross_check_is_a_handful_of_evaluations_and_accepts_casadi_functions():
+    calls = []
+
+    def f(x, u):
+        calls.append(type(x).__name__)
+        return ca.sin(x) * (1 + 0.1 * u)
+
+    b = lipschitz_bound(f, 1, 1, [-1.0], [1.0], [0.0], [1.0])
+    assert b.lower == pytest.approx(1.1) and b.upper >= 1.1
+    assert calls.count("SX") == 1 and len(calls) <= 6              # one trace, five numeric evaluations
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
+    F = ca.Function("F", [x, u], [ca.vertcat(x[1], -ca.sin(x[0]) + u)])   # a Function: evaluated on DM
+    assert lipschitz_bound(F, 2, 1, [-1, -1], [1, 1], [-1], [1]).upper == pytest.approx(1.0)
+
+
+def test_a_model_that_is_not_finite_in_the_box_is_refused():
+    with pytest.raises(ValueError, match="not finite"):
+        lipschitz_bound(lambda x, u: ca.log(x), 1, 1, [-1.0], [1.0], [0.0], [0.0])
+
+
+@pytest.mark.parametrize("op, expr", [
+    ("floor", lambda x: x + ca.floor(8 * x) / 8),                   # before: "certified" 1.0, quotients ~1248
+    ("ceil", lambda x: x + ca.ceil(8 * x) / 8),
+    ("fmod", lambda x: ca.fmod(4 * x, 0.5)),
+    ("sign", lambda x: x + ca.sign(x)),
+    ("fmin", lambda x: ca.fmin(x, 0.3)),
+    ("fmax", lambda x: ca.fmax(2 * x, 0.3)),
+    ("if_else", lambda x: ca.if_else(x > 0, x, 3 * x)),
+])
+def test_a_non_smooth_operation_is_refused_by_name(op, expr):
+    with pytest.raises(ValueError, match=f"non-smooth CasADi operation.*{op}"):
+        lipschitz_bound(lambda x, u: expr(x), 1, 1, [-1.0], [1.0], [0.0], [0.0])
+
+
+def test_fabs_is_bounded_with_a_set_valued_derivative():
+    """``fabs`` is Lipschitz; the ``sign`` of its derivative is the set [-1, 1] on an interval touching 0."""
+    b = lipschitz_bound(lambda x, u: ca.fabs(x) + 0.5 * x, 1, 1, [-1.0], [1.0], [0.0], [0.0])
+    assert b.lower == pytest.approx(1.5) and 1.5 <= b.upper <= 1.5 * (1 + 1e-12)
+    # on [0, 1] (the kink at the corner) and on the single point 0: never a zero derivative
+    b0 = lipschitz_bound(lambda x, u: ca.fabs(x), 1, 1, [0.0], [1.0], [0.0], [0.0])
+    assert b0.upper >= 1.0
+    x = ca.SX.sym("x")
+    sign = ca.Function("s", [x], [ca.sign(x)])
+    l, h = interval_eval(sign, [[0.0], [-1.0], [0.5], [-2.0]], [[0.0], [0.0], [1.0], [-1.0]])
+    assert l[0, 0, 0] <= -1 and h[0, 0, 0] >= 1 and l[1, 0, 0] <= -1 and h[1, 0, 0] >= 1
+    assert 0.99 < l[2, 0, 0] <= 1 <= h[2, 0, 0] < 1.01 and l[3, 0, 0] <= -1 <= h[3, 0, 0] < -0.99
+
+
+def test_u_bounds_are_required_when_f_depends_on_u():
+    """Before: ``x + 0.5 x u`` without u bounds fixed u at 0 silently; after: ValueError naming them."""
+    with pytest.raises(ValueError, match="u_lo and u_hi are required"):
+        lipschitz_bound(lambda x, u: x + 0.5 * x * u, 1, 1, [-1.0], [1.0])
+    with pytest.raises(ValueError, match="both u_lo and u_hi"):
+        lipschitz_bound(lambda x, u: x + 0.5 * x * u, 1, 1, [-1.0], [1.0], u_lo=[-1.0])
+    with pytest.raises(ValueError, match="u_lo must be <= u_hi"):
+        lipschitz_bound(lambda x, u: x + 0.5 * x * u, 1, 1, [-1.0], [1.0], [1.0], [-1.0])
+    assert lipschitz_bound(lambda x, u: x + 0.5 * x * u, 1, 1, [-1.0], [1.0], [-1.0], [1.0]).upper >= 1.5
+    # f independent of u (a stage cost in x): the input box does not matter and may be omitted
+    Q = np.diag([1.0, 2.0])
+    b = lipschitz_bound(lambda x, u: ca.bilin(Q, x, x), 2, 1, [-1, -1], [1, 1])
+    assert b.lower == pytest.approx(np.linalg.norm(2 * Q @ [1.0, 1.0])) and b.converged
+
+
+def _pow_fn():
+    xy = ca.SX.sym("xy", 2)
+    return ca.Function("p", [xy], [ca.power(xy[0], xy[1])])
+
+
+def test_pow_of_a_negative_base_is_enclosed():
+    """Before: x in [-2, -1], y in [2, 3] gave a tiny interval near 0 though (-1.5)^2 = 2.25."""
+    p = _pow_fn()
+    l, h = interval_eval(p, [[-2.0, 2.0]], [[-1.0, 3.0]])
+    assert l[0, 0, 0] <= -8 and h[0, 0, 0] >= 4            # the real values at y = 2 and y = 3 are inside
+    assert not np.isnan(l).any() and not np.isnan(h).any()
+    l, h = interval_eval(p, [[-2.0, 2.0], [-2.0, 3.0], [-2.0, -1.0], [-1.0, 2.0], [0.5, 0.5]],
+                         [[-1.0, 2.0], [-1.0, 3.0], [-1.0, -1.0], [2.0, 2.0], [4.0, 0.5]])
+    expect = [(1, 4), (-8, -1), (-1, -0.5), (0, 4), (np.sqrt(0.5), 2)]
+    for i, (lo, hi) in enumerate(expect):                  # each box with its own exponent
+        assert lo - 1e-12 <= l[i, 0, 0] <= lo and hi <= h[i, 0, 0] <= hi + 1e-12, (i, l[i], h[i])
+
+
+def test_pow_with_a_non_integer_exponent_of_a_negative_base_is_unbounded():
+    x = ca.SX.sym("x")
+    l, h = interval_eval(ca.Function("p", [x], [x**2.5]), [[-1.0], [1.0]], [[1.0], [4.0]])
+    assert l[0, 0, 0] == -np.inf and h[0, 0, 0] == np.inf  # NaN at x < 0: nothing finite is claimed
+    assert l[1, 0, 0] <= 1 and 32 <= h[1, 0, 0] < 32 * (1 + 1e-12)
+
+
+def test_cos_is_evaluated_directly():
+    """Before: cos(x) = sin(x + pi/2) missed the value at fl(pi/2) and the maxima for large x."""
+    x = ca.SX.sym("x")
+    c = ca.Function("c", [x], [ca.cos(x)])
+    k = 2 * np.pi * 1e6
+    pts = np.array([[np.pi / 2], [1e17], [k - 1e-9], [-0.1]])
+    l, h = interval_eval(c, pts, pts + np.array([[0.0], [0.0], [2e-9], [0.2]]))
+    assert l[0, 0, 0] <= np.cos(np.pi / 2) <= h[0, 0, 0] < 1e-16
+    assert l[1, 0, 0] <= np.cos(1e17) <= h[1, 0, 0]
+    assert h[2, 0, 0] >= 1.0                               # the maximum at 2 pi 1e6 is inside
+    assert l[3, 0, 0] <= np.cos(0.1) and h[3, 0, 0] >= 1.0
+
+
+def test_a_traced_model_that_depends_on_no_input_is_named():
+    """A model that tracing turns into a constant (``float(x) > 0`` is False for the NaN of a symbol)."""
+    def f(x, u):
+        return np.array([2.0 if float(x[0]) > 0 else 0.0]) + 0 * np.ones(1)
+
+    with pytest.raises(TypeError, match="does not depend on x or u at all"):
+        lipschitz_bound(f, 1, 1, [-1.0], [1.0], [0.0], [0.0])

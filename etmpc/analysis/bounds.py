@@ -21,7 +21,12 @@ both, as an interval ``[lower, upper]``:
   closed).
 
 By the mean value theorem on a convex box, ``sup ||J||_2`` is the Lipschitz
-constant of the map in the Euclidean norm (:func:`lipschitz_bound`).
+constant of the map in the Euclidean norm (:func:`lipschitz_bound`). That
+function checks first that the traced CasADi graph *is* the model (it agrees
+with the model evaluated on numbers at a few seeded points of the box), and
+refuses operations whose CasADi derivative is zero where the model jumps
+(``floor``, ``ceil``, ``fmod``, ``sign``, comparisons, ...): a Jacobian that
+misses a jump bounds nothing.
 """
 
 from __future__ import annotations
@@ -69,17 +74,45 @@ def _sq(a, b):
     return lo, np.maximum(a * a, b * b)
 
 
-def _sin(a, b):
+def _has_extremum(a, b, phase: float) -> np.ndarray:
+    """Whether ``[a, b]`` may hold a point ``phase + 2 k pi`` (k integer), decided conservatively.
+
+    ``t = (x - phase) / (2 pi)`` is computed in floating point, with an absolute error below
+    ``1e-13 (1 + |t|)``; the test widens ``[t_a, t_b]`` by that much, so a critical point is
+    never missed (one found too many only loosens the bound to the extreme value +-1)."""
+    ta, tb = (a - phase) / (2 * np.pi), (b - phase) / (2 * np.pi)
+    slack = 1e-13 * (1 + np.maximum(abs(ta), abs(tb)))
+    return np.floor(tb + slack) >= np.ceil(ta - slack)
+
+
+def _periodic(fn, a, b, max_at: float, min_at: float):
+    """Enclosure of ``sin`` or ``cos`` on ``[a, b]``: the endpoint values, widened to +-1 where a maximum
+    (``max_at + 2 k pi``) or a minimum (``min_at + 2 k pi``) may lie inside; ``[-1, 1]`` when unbounded
+    or at least one period wide."""
     finite = np.isfinite(a) & np.isfinite(b)
     a, b = np.where(finite, a, 0.0), np.where(finite, b, 2 * np.pi)   # unbounded: [-1, 1]
-    lo, hi = np.minimum(np.sin(a), np.sin(b)), np.maximum(np.sin(a), np.sin(b))
-    # a maximum pi/2 + 2k pi or a minimum -pi/2 + 2k pi inside [a, b]
-    has_max = np.floor((b - np.pi / 2) / (2 * np.pi)) >= np.ceil((a - np.pi / 2) / (2 * np.pi))
-    has_min = np.floor((b + np.pi / 2) / (2 * np.pi)) >= np.ceil((a + np.pi / 2) / (2 * np.pi))
+    fa, fb = fn(a), fn(b)
+    lo, hi = np.minimum(fa, fb), np.maximum(fa, fb)
     wide = (b - a) >= 2 * np.pi
-    hi = np.where(has_max | wide, 1.0, hi)
-    lo = np.where(has_min | wide, -1.0, lo)
+    hi = np.where(_has_extremum(a, b, max_at) | wide, 1.0, hi)
+    lo = np.where(_has_extremum(a, b, min_at) | wide, -1.0, lo)
     return lo, hi
+
+
+def _sin(a, b):
+    return _periodic(np.sin, a, b, np.pi / 2, -np.pi / 2)
+
+
+def _cos(a, b):
+    """``cos`` directly (maxima at ``2 k pi``, minima at ``pi + 2 k pi``), not as ``sin(x + pi/2)``:
+    the shifted argument is rounded, which moves the extrema for large ``|x|``."""
+    return _periodic(np.cos, a, b, 0.0, np.pi)
+
+
+def _sign(a, b):
+    """Set-valued ``sign`` (Clarke's generalised derivative of ``fabs``): ``[-1, 1]`` wherever the interval
+    touches 0, so a kink is never given a zero derivative. It also encloses the values of ``sign``."""
+    return np.where(a > 0, 1.0, -1.0), np.where(b < 0, -1.0, 1.0)
 
 
 def _monotone(fn):
@@ -92,7 +125,7 @@ _UNARY = {
     ca.OP_TWICE: lambda a, b: (2 * a, 2 * b),
     ca.OP_SQRT: lambda a, b: (np.sqrt(np.maximum(a, 0.0)), np.sqrt(np.maximum(b, 0.0))),
     ca.OP_SIN: _sin,
-    ca.OP_COS: lambda a, b: _sin(a + np.pi / 2, b + np.pi / 2),
+    ca.OP_COS: _cos,
     ca.OP_EXP: _monotone(np.exp),
     ca.OP_LOG: lambda a, b: (np.log(np.maximum(a, 0.0)), np.log(np.maximum(b, 0.0))),
     ca.OP_TANH: _monotone(np.tanh),
@@ -100,33 +133,67 @@ _UNARY = {
     ca.OP_INV: lambda a, b: _inv(a, b),
     ca.OP_FABS: lambda a, b: (np.where((a <= 0) & (b >= 0), 0.0, np.minimum(abs(a), abs(b))),
                               np.maximum(abs(a), abs(b))),
+    ca.OP_SIGN: _sign,
     ca.OP_ASSIGN: lambda a, b: (a, b),
 }
 
 
+def _int_pow(a, b, k):
+    """``x^k`` on ``[a, b]`` for integers ``k`` (an array, one per box; any sign of ``x`` and ``k``)."""
+    kabs = np.abs(k)
+    pa, pb = a**kabs, b**kabs
+    even = kabs % 2 == 0
+    # |k| even: the minimum is at the point nearest 0; odd: monotone
+    lo = np.where(even, np.where(a >= 0, pa, np.where(b <= 0, pb, 0.0)), pa)
+    hi = np.where(even, np.maximum(pa, pb), pb)
+    lo, hi = np.where(kabs == 0, 1.0, lo), np.where(kabs == 0, 1.0, hi)   # x^0 = 1 (as CasADi)
+    il, ih = _inv(_down(lo), _up(hi))
+    return np.where(k < 0, _down(il), lo), np.where(k < 0, _up(ih), hi)
+
+
+def _pow(a, b, c, d):
+    """``x^y`` on ``[a, b] x [c, d]``, per box.
+
+    * ``y`` a single integer ``k`` on the box: :func:`_int_pow`, for every sign of ``x``;
+    * otherwise, where ``a >= 0``: ``exp(y log x)``, each step rounded outward (``0^y`` included,
+      through ``log 0 = -inf``);
+    * otherwise (``x`` may be negative and ``y`` is not one integer): the real power is undefined
+      (NaN in CasADi) at some points, and the enclosure is ``(-inf, inf)`` -- never a finite interval
+      that misses the defined values (such as ``(-1.5)^2`` for ``y`` in ``[2, 3]``).
+    """
+    integer = (c == d) & np.isfinite(c) & (c == np.round(np.where(np.isfinite(c), c, 0.0)))
+    k = np.where(integer, c, 0.0)
+    il, ih = _int_pow(a, b, k)
+    with np.errstate(divide="ignore"):
+        ll, lh = _down(np.log(np.maximum(a, 0.0))), _up(np.log(np.maximum(b, 0.0)))
+    pl, ph = _mul(c, d, ll, lh)
+    el, eh = np.exp(_down(pl)), np.exp(_up(ph))
+    lo = np.where(integer, il, np.where(a >= 0, el, -np.inf))
+    hi = np.where(integer, ih, np.where(a >= 0, eh, np.inf))
+    return lo, hi
+
+
+def _no_nan(lo, hi):
+    """``inf - inf`` (two unbounded ends of opposite signs) bounds nothing: ``-inf`` below, ``inf`` above."""
+    return np.where(np.isnan(lo), -np.inf, lo), np.where(np.isnan(hi), np.inf, hi)
+
+
 def _binary(op, a, b, c, d):
     if op == ca.OP_ADD:
-        return a + c, b + d
+        return _no_nan(a + c, b + d)
     if op == ca.OP_SUB:
-        return a - d, b - c
+        return _no_nan(a - d, b - c)
     if op == ca.OP_MUL:
         return _mul(a, b, c, d)
     if op == ca.OP_DIV:
-        return _mul(a, b, *_inv(c, d))
+        il, ih = _inv(c, d)
+        return _mul(a, b, _down(il), _up(ih))
     if op == ca.OP_FMIN:
         return np.minimum(a, c), np.minimum(b, d)
     if op == ca.OP_FMAX:
         return np.maximum(a, c), np.maximum(b, d)
     if op in (ca.OP_CONSTPOW, ca.OP_POW):
-        if np.all(c == d) and np.all(c == np.round(c)):
-            k = int(c.flat[0])
-            if k >= 0 and k % 2 == 0:
-                lo = np.where(a >= 0, a**k, np.where(b <= 0, b**k, 0.0))
-                return lo, np.maximum(a**k, b**k)
-            if k >= 0:
-                return a**k, b**k
-        # x^y = exp(y log x) for x > 0
-        return _UNARY[ca.OP_EXP](*_mul(c, d, *_UNARY[ca.OP_LOG](a, b)))
+        return _pow(a, b, c, d)
     raise NotImplementedError(f"interval evaluation of CasADi operation {op} is not implemented")
 
 
@@ -192,6 +259,24 @@ def interval_eval(fn: ca.Function, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     lo, hi : (B, rows, cols) ndarray
         Entrywise bounds of the (dense) output on each box, rounded outward.
 
+    Notes
+    -----
+    Each box is evaluated with its own data (no operation looks at another box). Operations where
+    care is needed:
+
+    * ``pow(x, y)``: an integer ``y`` (a single integer on the box) is exact for either sign of ``x``
+      (``x^2`` on ``[-2, -1]`` is ``[1, 4]``; a negative power of an interval holding 0 is
+      ``(-inf, inf)``); otherwise ``exp(y log x)`` where ``x >= 0``, and ``(-inf, inf)`` where ``x``
+      may be negative (the real power is NaN there: nothing finite is claimed, no NaN is returned);
+    * ``sin``, ``cos``: each evaluated directly, its extrema located conservatively (never missed,
+      for any size of ``x``);
+    * ``sign``: the set ``[-1, 1]`` on any interval that touches 0 (it encloses ``sign``'s values, and
+      is Clarke's generalised derivative of ``fabs``, which is what it bounds inside a Jacobian);
+    * ``inf - inf`` gives ``(-inf, inf)``; ``0 * inf`` inside a product is 0.
+
+    Operations without an interval form here (comparisons, ``floor``, ...) raise
+    ``NotImplementedError``.
+
     Examples
     --------
     >>> x = ca.SX.sym("x")
@@ -217,7 +302,7 @@ def interval_eval(fn: ca.Function, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     wh = np.zeros((n_work, B))
     ol = np.zeros((out_sp.nnz(), B))
     oh = np.zeros((out_sp.nnz(), B))
-    with np.errstate(invalid="ignore"):   # 0 * inf and inf - inf are handled where they arise
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):   # handled where they arise
         _run_program(program, lo, hi, wl, wh, ol, oh)
     rows, cols = out_sp.size()
     dl = np.zeros((B, rows, cols))
@@ -396,12 +481,137 @@ def certified_max_norm(matrix: ca.Function, lo, hi, *, ratio: float = 1.1, max_b
     return CertifiedBound(lower, upper, argmax, evaluated, upper <= ratio * lower, ratio)
 
 
+# ---------------------------------------------------------------- checks of a traced model
+
+# CasADi operations whose derivative CasADi sets to zero (or leaves undefined) although the function jumps,
+# or whose Jacobian CasADi writes with comparisons that interval arithmetic cannot bound usefully
+_NONSMOOTH = {
+    ca.OP_FLOOR: "floor", ca.OP_CEIL: "ceil", ca.OP_FMOD: "fmod", ca.OP_REMAINDER: "remainder",
+    ca.OP_SIGN: "sign", ca.OP_COPYSIGN: "copysign", ca.OP_LT: "< (lt)", ca.OP_LE: "<= (le)",
+    ca.OP_EQ: "== (eq)", ca.OP_NE: "!= (ne)", ca.OP_NOT: "not", ca.OP_AND: "and", ca.OP_OR: "or",
+    ca.OP_IF_ELSE_ZERO: "if_else", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax",
+}
+_NONSMOOTH_HINT = {
+    "fmin": "write fmin(a, b) as (a + b - fabs(a - b)) / 2 (fabs is supported, with a set-valued derivative)",
+    "fmax": "write fmax(a, b) as (a + b + fabs(a - b)) / 2 (fabs is supported, with a set-valued derivative)",
+}
+_N_CHECK_POINTS = 4   # seeded points (besides the centre) where the traced f is compared with f itself
+# what a model written for CasADi only may raise on NumPy arrays (then it is evaluated on casadi.DM)
+_EVAL_ERRORS = (TypeError, ValueError, IndexError, AttributeError, RuntimeError, NotImplementedError,
+                ArithmeticError)
+
+
+def _traced(f: Callable, n: int, m: int) -> tuple[ca.SX, ca.SX, ca.Function]:
+    """``z = [x; u]`` (SX), the column ``f(x, u)`` traced on it, and ``F: z -> f``."""
+    z = ca.SX.sym("z", n + m)
+    fx = f(z[:n], z[n:])
+    if isinstance(fx, (list, tuple)):
+        fx = ca.vertcat(*fx)
+    elif isinstance(fx, np.ndarray):
+        fx = ca.vertcat(*fx.ravel().tolist())
+    try:
+        fx = ca.SX(fx)
+    except (NotImplementedError, TypeError, RuntimeError) as exc:
+        raise TypeError(f"f(x, u) on CasADi SX symbols must return an SX expression (or a list of them), "
+                        f"got {type(fx).__name__}") from exc
+    fx = ca.vec(fx)
+    return z, fx, ca.Function("f", [z], [fx])
+
+
+def _reject_nonsmooth(F: ca.Function) -> None:
+    """Raise if the traced ``f`` uses an operation whose CasADi derivative is zero where ``f`` jumps."""
+    used = {F.instruction_id(k) for k in range(F.n_instructions())}
+    bad = sorted(name for op, name in _NONSMOOTH.items() if op in used)
+    if bad:
+        hints = "; ".join(_NONSMOOTH_HINT[b] for b in bad if b in _NONSMOOTH_HINT)
+        raise ValueError(
+            f"f uses the non-smooth CasADi operation(s) {', '.join(bad)}: CasADi differentiates them as 0 (or "
+            "through comparisons), so a bound from the Jacobian would not bound the difference quotients of f. "
+            "Write f with smooth operations (fabs is accepted: its derivative is bounded as the set [-1, 1] at "
+            f"the kink){'; ' + hints if hints else ''}")
+
+
+def _numeric(f: Callable, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``f(x, u)`` on NumPy vectors (as a flat float vector); on ``casadi.DM`` if ``f`` refuses NumPy."""
+    try:
+        out = f(x.copy(), u.copy())
+    except _EVAL_ERRORS:   # f may be written for CasADi types only: try DM
+        out = f(ca.DM(x), ca.DM(u))
+    if isinstance(out, (list, tuple)):
+        out = ca.vertcat(*out)
+    return np.asarray(ca.DM(out) if isinstance(out, (ca.SX, ca.MX)) else out, dtype=float).reshape(-1)
+
+
+def _cross_check(f: Callable, F: ca.Function, n: int, lo: np.ndarray, hi: np.ndarray, *,
+                 constant: bool = False) -> None:
+    """Compare the traced ``F`` with ``f`` itself at the centre and a few seeded points of the box.
+
+    ``float(x[0])`` or ``np.asarray(x, float)`` of a CasADi symbol gives NaN without an error, and
+    branching on a symbol's value picks one branch: the traced function is then not ``f`` (a constant or
+    NaN, with a zero Jacobian). The check costs ``1 + _N_CHECK_POINTS`` evaluations of ``f``.
+    ``constant``: the traced graph depends on no input (said in the message).
+    """
+    rng = np.random.default_rng(12345)
+    points = np.vstack([(lo + hi) / 2, lo + (hi - lo) * rng.random((_N_CHECK_POINTS, lo.size))])
+    fix = ("write f(x, u) with CasADi-compatible operations (ca.sin, ca.mtimes, ca.vertcat, ...): no float(), "
+           "np.asarray(..., float), math.* functions or Python branches on the value of x or u")
+    for zk in points:
+        traced = np.asarray(F(zk), dtype=float).reshape(-1)
+        try:
+            value = _numeric(f, zk[:n], zk[n:])
+        except _EVAL_ERRORS as exc:
+            raise TypeError(f"f(x, u) could not be evaluated on numbers at z = {zk.tolist()} "
+                            f"({type(exc).__name__}: {exc}); f must accept NumPy arrays or casadi.DM") from exc
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"f(x, u) is not finite at z = [x; u] = {zk.tolist()} in the box: {value.tolist()}; "
+                             "no Lipschitz bound exists there (shrink the box)")
+        if not np.all(np.isfinite(traced)):
+            raise TypeError(f"f(x, u) traced on CasADi symbols gives {traced.tolist()} at z = {zk.tolist()}, "
+                            f"but f itself gives {value.tolist()}: a CasADi symbol was converted to a number "
+                            f"(which gives NaN); {fix}")
+        if traced.shape != value.shape or not np.allclose(traced, value, rtol=1e-8,
+                                                           atol=1e-8 * (1 + np.max(np.abs(value), initial=0))):
+            raise TypeError(f"f(x, u) traced on CasADi symbols gives {traced.tolist()} at z = {zk.tolist()}, but "
+                            f"f itself gives {value.tolist()}: the traced function is not f"
+                            f"{' (it does not depend on x or u at all)' if constant else ''}; {fix}")
+
+
+def _u_box(m: int, u_lo, u_hi, depends_on_u: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The input box; it may be omitted (both bounds ``None``) only when ``f`` does not depend on ``u``."""
+    if u_lo is None and u_hi is None:
+        if depends_on_u:
+            raise ValueError(f"u_lo and u_hi are required when m = {m} > 0 and f depends on u: pass the input "
+                             "box U (e.g. u_lo=-u_max, u_hi=u_max); the bound holds on X x U only")
+        return np.zeros(m), np.zeros(m)
+    if u_lo is None or u_hi is None:
+        raise ValueError(f"pass both u_lo and u_hi (got u_lo={u_lo!r}, u_hi={u_hi!r})")
+    u_lo, u_hi = as_vector("u_lo", u_lo, m), as_vector("u_hi", u_hi, m)
+    if np.any(u_lo > u_hi):
+        raise ValueError(f"u_lo must be <= u_hi entrywise, got {u_lo.tolist()} and {u_hi.tolist()}")
+    return u_lo, u_hi
+
+
 def lipschitz_bound(f: Callable, n: int, m: int, x_lo, x_hi, u_lo=None, u_hi=None, *, wrt: str = "x",
                     **kwargs) -> CertifiedBound:
     """``[lower, upper]`` of the Lipschitz constant of ``f(x, u)`` in ``x`` (or ``u``) on ``X x U``.
 
     ``L = sup ||df/dx (x, u)||_2`` over the box ``X x U`` (mean value theorem,
     the box being convex): ``L_f`` of Lemma 1 and (3.11)-(3.15) with ``wrt="x"``.
+
+    ``f`` is traced on CasADi SX symbols, and the traced function is checked
+    before anything is certified:
+
+    * it must agree with ``f`` evaluated on NumPy arrays (or ``casadi.DM``) at the
+      box's centre and a few seeded points (``float()`` of a symbol gives NaN
+      silently, and the traced Jacobian would be 0): ``TypeError`` otherwise;
+    * it must not use ``floor``, ``ceil``, ``fmod``, ``remainder``, ``sign``,
+      ``copysign``, comparisons, ``if_else``, ``fmin`` or ``fmax``, whose CasADi
+      derivative is zero where ``f`` jumps (or is written with comparisons):
+      ``ValueError`` naming the operation. ``fabs`` is accepted: it is Lipschitz,
+      and the ``sign`` in its derivative is bounded as the set ``[-1, 1]`` on any
+      interval that touches 0 (Clarke's generalised derivative), so the upper
+      bound holds by Lebourg's mean value theorem; the lower bound is a norm of
+      CasADi's Jacobian at a point (``sign(0) = 0``), an element of that set.
 
     Parameters
     ----------
@@ -411,7 +621,8 @@ def lipschitz_bound(f: Callable, n: int, m: int, x_lo, x_hi, u_lo=None, u_hi=Non
     n, m : int
         State and input dimensions.
     x_lo, x_hi, u_lo, u_hi : array_like
-        The box (``u`` bounds required when ``m > 0``).
+        The box. ``u_lo`` and ``u_hi`` are required when ``f`` depends on ``u``
+        (``ValueError`` otherwise); they may be omitted only when it does not.
     wrt : {"x", "u"}
     **kwargs
         Passed to :func:`certified_max_norm`.
@@ -422,17 +633,21 @@ def lipschitz_bound(f: Callable, n: int, m: int, x_lo, x_hi, u_lo=None, u_hi=Non
     >>> b = lipschitz_bound(lambda x, u: ca.mtimes(A, x) + u, 2, 2, [-1, -1], [1, 1], [0, 0], [0, 0])
     >>> bool(abs(b.upper - np.linalg.norm(A, 2)) < 1e-12 and b.converged)
     True
+    >>> lipschitz_bound(lambda x, u: x + ca.floor(8 * x) / 8, 1, 1, [-1], [1], [0], [0])
+    Traceback (most recent call last):
+        ...
+    ValueError: f uses the non-smooth CasADi operation(s) floor: ...
     """
     n, m = positive_int("n", n), positive_int("m", m)
     if wrt not in ("x", "u"):
         raise ValueError(f"wrt must be 'x' or 'u', got {wrt!r}")
     x_lo, x_hi = as_vector("x_lo", x_lo, n), as_vector("x_hi", x_hi, n)
-    u_lo = np.zeros(m) if u_lo is None else as_vector("u_lo", u_lo, m)
-    u_hi = np.zeros(m) if u_hi is None else as_vector("u_hi", u_hi, m)
-    z = ca.SX.sym("z", n + m)
-    x, u = z[:n], z[n:]
-    fx = f(x, u)
-    fx = ca.vertcat(*fx) if isinstance(fx, (list, tuple)) else fx
-    J = ca.jacobian(fx, x if wrt == "x" else u)
-    return certified_max_norm(ca.Function("J", [z], [ca.densify(J)]), np.r_[x_lo, u_lo], np.r_[x_hi, u_hi],
-                              **kwargs)
+    z, fx, F = _traced(f, n, m)
+    u_lo, u_hi = _u_box(m, u_lo, u_hi, bool(ca.depends_on(fx, z[n:])))
+    lo, hi = np.r_[x_lo, u_lo], np.r_[x_hi, u_hi]
+    if np.any(lo > hi):
+        raise ValueError("x_lo must be <= x_hi entrywise")
+    _reject_nonsmooth(F)
+    _cross_check(f, F, n, lo, hi, constant=not ca.depends_on(fx, z))
+    J = ca.jacobian(fx, z[:n] if wrt == "x" else z[n:])
+    return certified_max_norm(ca.Function("J", [z], [ca.densify(J)]), lo, hi, **kwargs)
