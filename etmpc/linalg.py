@@ -15,6 +15,7 @@ with tiny or huge data (``Q = 1e-200 I``) cannot pass the check by underflow.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -185,7 +186,10 @@ def dare(A, B, Q, R, *, rtol: float = 1e-8) -> np.ndarray:
         Bad shapes, indefinite ``Q`` or ``R``, unstabilizable ``(A, B)``, or
         ``R + B'PB`` singular.
     ResidualError
-        If the residual exceeds ``rtol``.
+        If the residual (relative to the terms of the equation) or the forward
+        error (the Newton correction relative to ``P``) exceeds ``rtol``, or the
+        computed ``P`` is indefinite (see :func:`_accept_dare`): no ``P`` is
+        returned that the checks cannot vouch for.
 
     Notes
     -----
@@ -248,26 +252,71 @@ def _dare_attempts(A, B, Q, R):
 
 
 def _accept_dare(A, B, Q, R, P, rtol: float) -> np.ndarray:
-    """Return the symmetrised ``P`` after the checks of :func:`dare`; raise if one fails."""
+    """Return the symmetrised ``P`` after the checks of :func:`dare`; raise if one fails.
+
+    The checks: ``R + B'PB > 0``; the relative residual, measured against the
+    terms of the equation (``A'PA``, ``A'PB (R + B'PB)^{-1} B'PA`` and ``Q``);
+    ``A + BK`` Schur; ``P`` symmetric positive semidefinite (eigenvalues
+    ``>= -PSD_TOL ||P||``); and the *forward* error: the Newton correction
+    ``dP`` with ``(A + BK)' dP (A + BK) - dP + residual = 0`` relative to ``P``.
+    The last one is what a small residual cannot show: near a closed-loop pole
+    on the unit circle (``Q = 1e-40 I`` on a double integrator) the DARE is so
+    ill-conditioned that a ``P`` wrong by 25 % leaves a residual of ``1e-12``
+    relative to itself.
+    """
     P = (P + P.T) / 2
     G = R + B.T @ P @ B
     check_psd("R + B'PB", G, definite=True)
     APA = A.T @ P @ A
-    res = relative_residual(APA - A.T @ P @ B @ np.linalg.solve(G, B.T @ P @ A) + Q - P, APA, P, Q)
+    gain_term = A.T @ P @ B @ np.linalg.solve(G, B.T @ P @ A)
+    residual = APA - gain_term + Q - P
+    res = relative_residual(residual, APA, gain_term, Q)
     if res > rtol:
         raise ResidualError(f"dare residual {res:.2e} > rtol {rtol:.1e}")
-    rho = spectral_radius(A + B @ (-np.linalg.solve(G, B.T @ P @ A)))
+    K = -np.linalg.solve(G, B.T @ P @ A)
+    rho = spectral_radius(A + B @ K)
     if rho >= 1:
         raise ValueError(
             f"the DARE solution found is not stabilizing (spectral radius of A + BK = {rho:.6g}); "
             "(Q, A) is probably not detectable: weight every unstable or marginal mode in Q"
         )
+    _check_psd_solution(P)
+    fwd = _forward_error(A + B @ K, residual, P)
+    if fwd > rtol:
+        raise ResidualError(
+            f"dare forward error {fwd:.2e} > rtol {rtol:.1e}: the residual is small but the Newton correction "
+            f"is large (spectral radius of A + BK = {rho:.10g}, close to 1), so P is not accurate; the problem is "
+            "too ill-conditioned (weight the marginal modes more in Q)")
     return P
+
+
+#: Eigenvalues of a DARE solution ``P`` must be at least ``-PSD_TOL * max|eig|`` (about 100 n eps for n <= 10).
+PSD_TOL = 1e-12
+
+
+def _check_psd_solution(P: np.ndarray) -> None:
+    """``ResidualError`` unless the computed ``P`` is positive semidefinite within :data:`PSD_TOL`."""
+    eig = np.linalg.eigvalsh(P / _pow2(P))
+    if eig.size and eig.min() < -PSD_TOL * max(float(np.max(np.abs(eig))), 0.0):
+        raise ResidualError(
+            f"the computed DARE solution is indefinite (eigenvalues {np.array2string(eig * _pow2(P), precision=3)}; "
+            f"the stabilizing P is positive semidefinite): the solve is not accurate")
+
+
+def _forward_error(Acl: np.ndarray, residual: np.ndarray, P: np.ndarray) -> float:
+    """``||dP|| / ||P||`` for the Newton correction ``Acl' dP Acl - dP + residual = 0`` (a forward-error estimate)."""
+    s = _pow2(P)
+    with np.errstate(all="ignore"), warnings.catch_warnings():  # an ill-conditioned solve shows in dP
+        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+        dP = scipy.linalg.solve_discrete_lyapunov(Acl.T, residual / s)
+    if not np.all(np.isfinite(dP)):
+        return math.inf
+    return relative_residual(dP, P / s)
 
 
 def _solve_dare(A, B, Q, R, rtol: float) -> np.ndarray:
     guaranteed = _gain_denominator_guaranteed(B, Q, R)
-    first = None
+    first = inaccurate = None
     for attempt in _dare_attempts(A, B, Q, R):
         try:
             with np.errstate(all="ignore"):
@@ -275,6 +324,9 @@ def _solve_dare(A, B, Q, R, rtol: float) -> np.ndarray:
             return _accept_dare(A, B, Q, R, P, rtol)
         except (ValueError, ResidualError) as exc:  # scipy's LinAlgError is a ValueError
             first = first or exc
+            inaccurate = inaccurate or (exc if isinstance(exc, ResidualError) else None)
+    if inaccurate is not None:  # a solve produced a P that failed the accuracy checks: say so
+        raise inaccurate
     if not guaranteed and (isinstance(first, np.linalg.LinAlgError) or "R + B'PB" in str(first)
                            or "Reordering" in str(first)):
         raise ValueError(

@@ -281,7 +281,8 @@ def test_terminal_set_errors():
 
 def test_settings_dataclasses_share_their_fields():
     names = lambda cls: [f.name for f in dataclasses.fields(cls)]  # noqa: E731
-    assert names(LinearMPCSettings) == names(PWAMPCSettings) == ["solver", "solver_options", "accept_inaccurate"]
+    assert names(LinearMPCSettings) == names(PWAMPCSettings) == ["solver", "solver_options", "accept_inaccurate",
+                                                                      "bound_tol"]
     assert {"solver", "solver_options", "accept_inaccurate"} <= set(names(NMPCSettings))
     assert LinearMPCSettings().solver == "CLARABEL" and PWAMPCSettings().solver == "HIGHS"
     assert LinearMPCSettings().accept_inaccurate is False and NMPCSettings().accept_inaccurate is True

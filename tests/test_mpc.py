@@ -348,8 +348,16 @@ def test_inaccurate_solution_is_refused_by_default():
     err = info.value
     assert err.status == "optimal_inaccurate" and err.k == 5
     assert "status 'optimal_inaccurate'" in str(err) and "accept_inaccurate" in str(err)
+    # accepting the status does not accept the bound violation (settings.bound_tol still holds) ...
+    status_only = LinearMPC(SC.A, SC.B, SC.Q, SC.R, N=SC.N, P=SC_P, u_bounds=(-1, 1),
+                            settings=LinearMPCSettings(solver="SCS", solver_options=opts, accept_inaccurate=True))
+    with pytest.raises(MPCSolveError, match="u_upper.*bound_tol") as info:
+        status_only.solve(SC.x0)
+    assert info.value.status == "constraint violation" and "'optimal_inaccurate'" in str(info.value)
+    # ... both are accepted only on request
     accept = LinearMPC(SC.A, SC.B, SC.Q, SC.R, N=SC.N, P=SC_P, u_bounds=(-1, 1),
-                       settings=LinearMPCSettings(solver="SCS", solver_options=opts, accept_inaccurate=True))
+                       settings=LinearMPCSettings(solver="SCS", solver_options=opts, accept_inaccurate=True,
+                                                  bound_tol=1.0))
     sol = accept.solve(SC.x0)
     assert sol.status == "optimal_inaccurate" and np.abs(sol.inputs).max() > 1.0 + 1e-3
 

@@ -12,6 +12,7 @@ the state and step checks, the one rollout of a model along an input sequence
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
@@ -20,7 +21,14 @@ import numpy as np
 from .._validation import as_matrix, as_vector, check_callable, check_choice, nonnegative_int
 from ..errors import SolveError
 
-__all__ = ["Controller", "Plan", "Solution", "as_controller", "rollout"]
+__all__ = ["BOUND_TOL", "Controller", "Plan", "Solution", "as_controller", "rollout"]
+
+#: Default tolerance on the constraints of a solution marked optimal (``bound_tol`` of
+#: :class:`~etmpc.control.LinearMPCSettings` and :class:`~etmpc.control.QPSettings`): a bound ``b``
+#: may be exceeded by at most ``BOUND_TOL * max(1, |b|)``. Clarabel and polished OSQP stay below
+#: ``1e-9`` on the book's problems; SCS (``1e-5``) and unpolished OSQP at cvxpy's ``eps = 1e-5``
+#: can exceed it, and are then refused rather than returned as optimal.
+BOUND_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -196,6 +204,84 @@ def solve_error(label: str, x: np.ndarray, k: int | None, status: str, detail: s
         f"{label} OCP not solved at x = {np.round(x, 6).tolist()}, k = {k}: status '{status}'{detail}",
         x=x, k=k, status=status, iterations=iterations,
     )
+
+
+def constraint_violation(x: np.ndarray, inputs: np.ndarray, states: np.ndarray, *, u_box=None, x_box=None,
+                         polytope=None, ellipsoid=None) -> tuple[str, float]:
+    """The most violated constraint of a solution of (2.34) and its violation relative to the bound's scale.
+
+    The constraints are ``x_0 = x`` (relative to ``max(1, |x_i|)``), the input box
+    ``lower <= u_j <= upper`` and the state box on ``x_1..x_N`` (relative to
+    ``max(1, |bound|)``), the polyhedral terminal set ``H x_N <= h`` (relative to
+    ``max(1, |h_i|, |H_i| |x_N|)``) and the ellipsoid ``x_N' P_f x_N <= level``
+    given as ``(P_f, level)`` (relative to ``max(1, level)``). A non-finite input
+    or state counts as an infinite violation.
+
+    Returns
+    -------
+    (label, violation) : (str, float)
+        ``("", 0.0)`` if nothing is violated; otherwise e.g. ``("u_upper[j=3, 0]", 3.5e-06)``.
+
+    Examples
+    --------
+    >>> constraint_violation(np.zeros(1), np.array([[1.0000035]]), np.zeros((2, 1)),
+    ...                      u_box=(np.array([-1.0]), np.array([1.0])))
+    ('u_upper[j=0, 0]', 3.5...e-06)
+    """
+    inputs, states = np.asarray(inputs, dtype=float), np.asarray(states, dtype=float)
+    if not (np.all(np.isfinite(inputs)) and np.all(np.isfinite(states))):
+        return "a finite solution (the solver returned NaN or inf)", math.inf
+    found = [("", 0.0)]
+
+    def add(name: str, values: np.ndarray, limit: np.ndarray, sign: float, scale: np.ndarray,
+            first: int = 0) -> None:
+        rel = np.maximum(sign * (values - limit), 0.0) / scale   # (rows, cols); only the worst gets a label
+        if rel.size:
+            q = int(np.argmax(rel))
+            cols = values.shape[1]
+            label = f"{name}[j={q // cols + first}, {q % cols}]" if first >= 0 else f"{name} (entry {q})"
+            found.append((label, float(rel.reshape(-1)[q])))
+
+    add("x_0 = x", states[:1], x[None, :], 1.0, np.maximum(1.0, np.abs(x)), -1)
+    add("x_0 = x", states[:1], x[None, :], -1.0, np.maximum(1.0, np.abs(x)), -1)
+    for name, box, values, first in (("u", u_box, inputs, 0), ("x", x_box, states[1:], 1)):
+        if box is not None:
+            lo, hi = (np.asarray(b, dtype=float) for b in box)
+            with np.errstate(invalid="ignore"):  # an infinite bound is never violated
+                add(f"{name}_lower", values, lo[None, :], -1.0, np.maximum(1.0, np.abs(lo)), first)
+                add(f"{name}_upper", values, hi[None, :], 1.0, np.maximum(1.0, np.abs(hi)), first)
+    xN = states[-1]
+    if polytope is not None:
+        H, h = polytope
+        scale = np.maximum(np.maximum(1.0, np.abs(h)), np.abs(H) @ np.abs(xN))
+        rel = np.maximum(H @ xN - h, 0.0) / scale
+        if rel.size:
+            r = int(np.argmax(rel))
+            found.append((f"terminal_set[{r}]", float(rel[r])))
+    if ellipsoid is not None:
+        Pf, level = ellipsoid
+        found.append(("terminal_level", max(float(xN @ Pf @ xN) - level, 0.0) / max(1.0, level)))
+    label, worst = max(found, key=lambda item: item[1])
+    return (label, worst) if worst > 0.0 else ("", 0.0)
+
+
+def check_feasible(label: str, x: np.ndarray, k: int | None, status: str, inputs, states, *, tol: float,
+                   iterations: int | None = None, **constraints) -> None:
+    """Raise :class:`SolveError` unless a solution marked optimal satisfies its constraints within ``tol``.
+
+    ``constraints`` are those of :func:`constraint_violation`. The error's
+    status is ``"constraint violation"`` and its message names the constraint,
+    the violation, the solver's own status and ``tol`` (``settings.bound_tol``).
+    Nothing is clipped: within ``tol`` the solution is returned as the solver
+    gave it.
+    """
+    where, worst = constraint_violation(x, inputs, states, **constraints)
+    if worst > tol:
+        raise solve_error(
+            label, np.array(x, dtype=float), k, "constraint violation",
+            f": the solver reported '{status}' but {where} is violated by {worst:.3g} (relative to the "
+            f"bound's scale) > settings.bound_tol = {tol:.3g}; tighten the solver's tolerances or raise "
+            "bound_tol", iterations=iterations)
 
 
 def polyhedron(name: str, value, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -46,9 +46,12 @@ class CorrectedMPC:
     Attributes
     ----------
     degenerate : list of DegenerateUpdate
-        Updates where the solution was degenerate (weakly active constraint or
-        singular KKT matrix): no gain is invented; that plan runs open loop and
-        the fact is recorded here.
+        Updates where the gain could not be trusted (a weakly active constraint,
+        a singular KKT matrix, or a constraint whose slack and multiplier
+        disagree, i.e. an active set the solution does not determine): no gain
+        is invented; that plan runs open loop (``Plan.gains is None``, Chapter 3's
+        sequence) and the fact is recorded here. Any other error of the
+        sensitivity propagates.
     """
 
     mpc: NonlinearMPC | LinearMPC

@@ -26,7 +26,8 @@ from .._validation import (as_matrix, box_bounds, check_choice, check_psd, lq_ma
                            positive_scalar)
 from ..errors import SolveError
 from ..linalg import dlyap
-from .base import Controller, Solution, as_controller, check_state, check_step, polyhedron, solve_error
+from .base import (BOUND_TOL, Controller, Solution, as_controller, check_feasible, check_state, check_step,
+                   polyhedron, solve_error)
 from .costs import QuadraticTerminalCost
 from .._lazy import LazyModule
 
@@ -48,7 +49,19 @@ class LinearMPCSettings:
     accept_inaccurate : bool
         If False (default), cvxpy's ``optimal_inaccurate`` status raises
         :class:`~etmpc.errors.SolveError` (an inaccurate OSQP solution can violate
-        ``|u| <= 1`` by ``1e-4``); if True it is accepted as a solution.
+        ``|u| <= 1`` by ``1e-4``); if True it is accepted as a solution, provided
+        it passes the ``bound_tol`` check (raise ``bound_tol`` as well to accept
+        its constraint violations).
+    bound_tol : float
+        Tolerance on the constraints of a solution the solver marked optimal
+        (default :data:`~etmpc.control.base.BOUND_TOL` ``= 1e-6``): after every
+        solve :class:`LinearMPC` (and ``PWAMPC``) checks ``x_0 = x``, the input and state boxes and
+        the terminal set, and a bound ``b`` exceeded by more than
+        ``bound_tol * max(1, |b|)`` raises :class:`~etmpc.errors.SolveError` (status
+        ``"constraint violation"``). Within the tolerance the solution is returned
+        as the solver gave it (not clipped): ``|u|`` may exceed ``1`` by ``1e-6``.
+        Clarabel stays below ``1e-9`` on the book's problems; SCS reaches ``2e-5``
+        and is refused at the default.
 
     Examples
     --------
@@ -59,6 +72,7 @@ class LinearMPCSettings:
     solver: str = "CLARABEL"
     solver_options: dict = field(default_factory=dict)
     accept_inaccurate: bool = False
+    bound_tol: float = BOUND_TOL
 
     def __post_init__(self) -> None:
         if not isinstance(self.solver, str):
@@ -70,6 +84,7 @@ class LinearMPCSettings:
             raise TypeError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
         if not isinstance(self.accept_inaccurate, (bool, np.bool_)):
             raise TypeError(f"accept_inaccurate must be a bool, got {self.accept_inaccurate!r}")
+        object.__setattr__(self, "bound_tol", positive_scalar("bound_tol", self.bound_tol))
 
 
 def resolve_settings(cls: type, settings, solver: str, solver_options: dict | None):
@@ -311,7 +326,9 @@ class LinearMPC(LinearModelMethods):
             A bad ``x`` (shape, non-finite), ``k`` or ``terminal_level``.
         SolveError
             If the status is not optimal (infeasible, unbounded, solver error, and
-            ``optimal_inaccurate`` unless ``settings.accept_inaccurate``).
+            ``optimal_inaccurate`` unless ``settings.accept_inaccurate``), or the
+            solution violates ``x_0 = x``, a bound or the terminal set by more than
+            ``settings.bound_tol`` (status ``"constraint violation"``).
         """
         x = check_state(x, self.n)
         k = check_step(k)
@@ -327,9 +344,13 @@ class LinearMPC(LinearModelMethods):
         # cvxpy's multiplier y of "X0 == x0" enters the Lagrangian as y'(X0 - x0),
         # so dV/dx0 = -y ... verified against finite differences in tests/test_mpc.py.
         lam_g = _duals(self.problem.constraints)
+        inputs, states = np.asarray(self._U.value).T.copy(), np.asarray(self._X.value).T.copy()
+        ellipsoid = None if self._ellipsoid is None else (self._ellipsoid, float(self._level_p.value))
+        check_feasible("MPC", x, k, status, inputs, states, tol=self.settings.bound_tol, iterations=iterations,
+                       u_box=self._u_box, x_box=self._x_box, polytope=self._polytope, ellipsoid=ellipsoid)
         return Solution(
-            inputs=np.asarray(self._U.value).T.copy(),
-            states=np.asarray(self._X.value).T.copy(),
+            inputs=inputs,
+            states=states,
             cost=float(self.problem.value),
             status=status,
             iterations=iterations,

@@ -63,7 +63,7 @@ import osqp
 import scipy.sparse as sp
 
 from .._validation import check_choice, check_instance, positive_int, positive_scalar
-from .base import Solution, check_state, check_step, polyhedron, solve_error
+from .base import BOUND_TOL, Solution, check_state, check_step, polyhedron, solve_error
 from .costs import QuadraticTerminalCost
 from .linear import LinearModelMethods
 
@@ -98,7 +98,8 @@ class QPSettings:
 
     The defaults are tight (``eps_abs = eps_rel = 1e-8``, polishing on) so that
     the solution agrees with :class:`~etmpc.control.LinearMPC`'s Clarabel solve.
-    All fields but ``warm_start`` and ``daqp_options`` are OSQP's: with
+    All fields but ``warm_start``, ``bound_tol``, ``max_state``, ``max_condition``, ``kkt_tol`` and
+    ``daqp_options`` are OSQP's: with
     ``backend="daqp"`` they must stay at their defaults (:class:`QPLinearMPC`
     raises ``ValueError`` otherwise, rather than ignore them).
 
@@ -134,6 +135,32 @@ class QPSettings:
         DAQP settings (``backend="daqp"`` only), e.g. ``{"primal_tol": 1e-8}``,
         ``{"iter_limit": 100}``: the keys of ``daqp.Model().settings``; DAQP's
         defaults otherwise.
+    bound_tol : float
+        Tolerance on the constraints of every solution (both backends; default
+        :data:`~etmpc.control.base.BOUND_TOL` ``= 1e-6``): ``x_0 = x``, the input and
+        state boxes and the terminal set are checked after each solve, and a bound
+        ``b`` exceeded by more than ``bound_tol * max(1, |b|)`` raises
+        :class:`~etmpc.errors.SolveError` (status ``"constraint violation"``). Within
+        it the solution is returned unclipped. The ``x_0 = x`` check is what stops a
+        solve whose data update failed from returning the previous state's solution.
+    max_state : float
+        Largest ``|x_i|`` that :meth:`QPLinearMPC.solve` accepts (default ``1e15``;
+        ``ValueError`` beyond it). OSQP treats bounds beyond ``1e30`` as infinite
+        and refuses its data update, so a state of ``1e31`` used to leave the
+        previous solution in place; ``1e15`` leaves room for the growth ``|A^N|``.
+    max_condition : float
+        ``backend="daqp"`` only: the largest condition number of the condensed
+        Hessian accepted at construction (default ``1e10``). DAQP works on the
+        dense Hessian, and beyond about ``1e12`` it returns "optimal" for wrong
+        inputs (``A = [[1.3, 0.1], [0, 1.2]]``, ``N = 60``: ``8e13``, cost 1649
+        instead of 3.73); use ``backend="osqp"`` or a shorter horizon instead.
+    kkt_tol : float
+        ``backend="daqp"`` only: the largest relative KKT residual accepted from an
+        "optimal" DAQP solve (default ``1e-6``). The residual is the stationarity
+        ``P z + C' y`` of the *sparse* QP at the recovered solution (states and all
+        multipliers), relative to ``|P| |z| + |C'| |y|``: ``1e-13`` on well-conditioned
+        problems, ``1e-8`` at a condensed condition number of ``2e9``, ``5e-3`` at ``8e13``.
+        Beyond it :class:`~etmpc.errors.SolveError` (status ``"KKT residual"``).
 
     Examples
     --------
@@ -150,9 +177,13 @@ class QPSettings:
     accept_inaccurate: bool = False
     osqp_options: dict = field(default_factory=dict)
     daqp_options: dict = field(default_factory=dict)
+    bound_tol: float = BOUND_TOL
+    max_state: float = 1e15
+    max_condition: float = 1e10
+    kkt_tol: float = 1e-6
 
     def __post_init__(self) -> None:
-        for name in ("eps_abs", "eps_rel"):
+        for name in ("eps_abs", "eps_rel", "bound_tol", "max_state", "max_condition", "kkt_tol"):
             object.__setattr__(self, name, positive_scalar(name, getattr(self, name)))
         for name in ("max_iter", "polish_refine_iter"):
             object.__setattr__(self, name, positive_int(name, getattr(self, name)))
@@ -259,6 +290,11 @@ class CondensedQP:
         return self.F @ x, self.g_lower + Ex, self.g_upper + Ex, float(x @ self.Y @ x)
 
 
+def _matvec_form(M) -> np.ndarray | sp.csr_matrix:
+    """``M`` as a dense array if small (a dense product is faster than scipy's below ~20 000 entries), else CSR."""
+    return M.toarray() if M.shape[0] * M.shape[1] <= 20_000 else sp.csr_matrix(M)
+
+
 class QPLinearMPC(LinearModelMethods):
     """Linear MPC of (2.34) as one QP solved by OSQP or DAQP, warm-started (the fast path of :class:`LinearMPC`).
 
@@ -319,7 +355,9 @@ class QPLinearMPC(LinearModelMethods):
     ------
     ValueError
         An unknown ``backend``, or OSQP-only settings changed with ``backend="daqp"``
-        (or ``daqp_options`` with ``"osqp"``, or an unknown DAQP setting).
+        (or ``daqp_options`` with ``"osqp"``, or an unknown DAQP setting); with
+        ``backend="daqp"``, a condensed Hessian whose condition number exceeds
+        ``settings.max_condition`` (the message gives it; use ``backend="osqp"``).
     ImportError
         ``backend="daqp"`` without the ``daqp`` package (the message has the pip line).
     """
@@ -349,6 +387,8 @@ class QPLinearMPC(LinearModelMethods):
                 raise TypeError("terminal_set of QPLinearMPC must be (H, h); a general callable "
                                 "s(x) <= level needs NonlinearMPC")
             self._polytope = polyhedron("terminal_set", terminal_set, n)
+        self._max_state_sq = self.settings.max_state ** 2
+        self._daqp_reset = True
         self._build()
         self.condensed_qp = None
         if daqp is None:
@@ -433,6 +473,10 @@ class QPLinearMPC(LinearModelMethods):
             rows.append(idx)
             signs.append(np.ones(idx.size))
         self._ineq_rows = np.concatenate(rows).astype(np.intp) if rows else np.zeros(0, dtype=np.intp)
+        # the feasibility check after every solve (settings.bound_tol): l <= C z <= u, row by row
+        self._feas_C = _matvec_form(self.qp.C)
+        finite = lambda b: np.where(np.isfinite(b), np.abs(b), 0.0)  # noqa: E731
+        self._feas_inv_scale = 1.0 / np.maximum.reduce([np.ones(self.qp.l.size), finite(self.qp.l), finite(self.qp.u)])
         self._ineq_signs = np.concatenate(signs) if signs else np.zeros(0)
 
     def _build_daqp(self, daqp) -> None:
@@ -451,6 +495,7 @@ class QPLinearMPC(LinearModelMethods):
         rows that involve the states (not the input box): one matrix ``_daqp_map``.
         """
         cq = self.condensed_qp = self.condensed()
+        self._check_condition(cq.H)
         n, m, N, nx = self.n, self.m, self.N, self._nx
         nu = N * m
         if cq.u_lower is None:  # no simple bounds: all of bupper/blower are the rows G U
@@ -478,6 +523,9 @@ class QPLinearMPC(LinearModelMethods):
         bottom = np.hstack([KP @ Sx, KP @ Su, K @ Cin_x[first:].T])
         self._daqp_map = np.vstack([top, bottom])
         self._daqp_Y = cq.Y
+        # the sparse QP's stationarity P z + C' y = 0, checked after every DAQP solve
+        kkt = sp.hstack([self.qp.P + sp.triu(self.qp.P, 1).T, self.qp.C.T])
+        self._kkt_M, self._kkt_absM = _matvec_form(kkt), _matvec_form(abs(kkt))
         known = set(daqp.Model().settings)
         unknown = sorted(set(self.settings.daqp_options) - known)
         if unknown:
@@ -490,6 +538,18 @@ class QPLinearMPC(LinearModelMethods):
         if flag < 0:  # pragma: no cover - H is positive definite for a valid problem
             raise ValueError(f"DAQP setup failed (exit flag {flag}): is the condensed Hessian positive definite?")
         self._daqp_reset = True  # the next solve starts from the empty active set
+
+    def _check_condition(self, H: np.ndarray) -> None:
+        """``ValueError`` if the condensed Hessian is too ill-conditioned for DAQP (``settings.max_condition``)."""
+        eig = np.linalg.eigvalsh(H)
+        cond = math.inf if eig[0] <= 0 else float(eig[-1] / eig[0])
+        if cond > self.settings.max_condition:
+            raise ValueError(
+                f"backend='daqp': the condensed Hessian has condition number {cond:.2e} > "
+                f"settings.max_condition = {self.settings.max_condition:.1e} (it grows with |A^N|; "
+                f"here N = {self.N}, spectral radius of A {float(np.max(np.abs(np.linalg.eigvals(self.A)))):.3g}), "
+                "so DAQP's 'optimal' would not be reliable; use backend='osqp' (the sparse QP) or a shorter "
+                "horizon N")
 
     def _prediction_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """``(Phi, Gamma)`` with ``(x_1, ..., x_N) = Phi x_0 + Gamma U`` (the model rolled out)."""
@@ -573,17 +633,22 @@ class QPLinearMPC(LinearModelMethods):
         Raises
         ------
         ValueError, TypeError
-            A bad ``x`` (shape, non-finite) or ``k``.
+            A bad ``x`` (shape, non-finite, or ``|x_i| > settings.max_state``) or ``k``.
         SolveError
-            If OSQP's status is not ``solved`` (primal infeasible: ``x`` is outside
-            ``X_N``; maximum iterations; ``solved inaccurate`` unless
+            If the solution violates ``x_0 = x``, a bound or the terminal set by more
+            than ``settings.bound_tol`` (status ``"constraint violation"``: e.g. a
+            refused OSQP data update, which would otherwise leave the previous
+            state's solution); with DAQP, if the KKT residual exceeds
+            ``settings.kkt_tol`` (status ``"KKT residual"``); if OSQP's status
+            is not ``solved`` (primal infeasible: ``x`` is outside ``X_N``;
+            maximum iterations; ``solved inaccurate`` unless
             ``settings.accept_inaccurate``), or DAQP's exit flag is not 1
             (``optimal``; ``infeasible``: ``x`` is outside ``X_N``; ``iteration
             limit``, ...). The next solve after a failure starts cold.
         """
         if not (type(x) is np.ndarray and x.dtype.char == "d" and x.shape == (self.n,)
-                and math.isfinite(x @ x)):  # the fast check of an (n,) float array; else validate
-            x = check_state(x, self.n)
+                and x @ x <= self._max_state_sq):  # the fast check of an (n,) float array; else validate
+            x = self._check_scale(check_state(x, self.n))
         k = check_step(k)
         if self.backend == "daqp":
             return self._solve_daqp(x, k)
@@ -606,6 +671,7 @@ class QPLinearMPC(LinearModelMethods):
                 detail = " from OSQP"
             raise solve_error("MPC (OSQP)", x, k, str(info.status), detail, iterations=int(info.iter))
         z, y = res.x, res.y
+        self._check_feasible("MPC (OSQP)", x, k, str(info.status), z, int(info.iter))
         return Solution(
             inputs=z[self._nx:].reshape(self.N, self.m).copy(),
             states=z[: self._nx].reshape(self.N + 1, n).copy(),
@@ -617,6 +683,66 @@ class QPLinearMPC(LinearModelMethods):
             lam_g=self._lam_g(y),
             gradient=-y[:n].copy(),
         )
+
+    def _check_scale(self, x: np.ndarray) -> np.ndarray:
+        """``x`` if ``|x_i| <= settings.max_state``, else ``ValueError`` naming ``x`` and the limit."""
+        big = float(np.max(np.abs(x), initial=0.0))
+        if big > self.settings.max_state:
+            raise ValueError(
+                f"x = {np.array2string(x, precision=3)} has |x_i| up to {big:.3g} > settings.max_state = "
+                f"{self.settings.max_state:.1e}: at this scale the QP is not meaningful in double precision "
+                "(OSQP treats bounds beyond 1e30 as infinite and refuses the update); rescale the model, or "
+                "raise QPSettings(max_state=...) if such states are real")
+        return x
+
+    def _check_feasible(self, label: str, x, k, status: str, z: np.ndarray, iterations: int) -> None:
+        """``SolveError`` unless ``l <= C z <= u`` within ``settings.bound_tol`` (``x_0 = x`` included).
+
+        Every row of the sparse QP is checked in one product: the initial condition
+        (relative to ``max(1, |x|_inf)``), the dynamics, the boxes and the
+        terminal set (relative to ``max(1, |lower|, |upper|)`` of the row), as
+        :func:`~etmpc.control.base.check_feasible` does for :class:`LinearMPC`.
+        """
+        l, u, n = self._l, self._u, self.n
+        cz = self._feas_C @ z
+        inv = self._feas_inv_scale
+        inv[:n] = 1.0 / max(1.0, float(np.abs(x).max()))
+        rel = np.maximum(l - cz, cz - u)
+        rel *= inv
+        worst = float(rel.max())
+        if not worst <= self.settings.bound_tol:  # NaN included
+            worst = worst if math.isfinite(worst) else math.inf
+            self._daqp_reset = True  # the next DAQP solve starts cold
+            row = int(np.argmax(rel)) if math.isfinite(worst) else 0
+            where = "a finite solution (the solver returned NaN or inf)" if not math.isfinite(worst) else \
+                self._row_name(row, cz[row] < l[row])
+            raise solve_error(
+                label, np.array(x, dtype=float), k, "constraint violation",
+                f": the solver reported '{status}' but {where} is violated by {worst:.3g} (relative to the "
+                f"bound's scale) > settings.bound_tol = {self.settings.bound_tol:.3g}; tighten the solver's "
+                "tolerances or raise bound_tol", iterations=iterations)
+
+    def _row_name(self, row: int, lower: bool) -> str:
+        """The constraint of row ``row`` of :attr:`qp` ``.C``, in :attr:`constraint_layout`'s words."""
+        n, m, nx = self.n, self.m, self._nx
+        if row < n:
+            return f"x_0 = x (entry {row})"
+        if row < nx:
+            return f"dynamics[j={row // n - 1}, {row % n}]"
+        for box in self._split:
+            if box.start <= row < box.stop:
+                q = row - box.start
+                name, size, first = ("u", m, 0) if box.stop - box.start == m * self.N and \
+                    self._u_box is not None and box.start == nx else ("x", n, 1)
+                return f"{name}_{'lower' if lower else 'upper'}[j={q // size + first}, {q % size}]"
+        return f"terminal_set[{row - self._terminal_rows.start}]"
+
+    def _kkt_residual(self, z: np.ndarray, y: np.ndarray) -> float:
+        """Relative stationarity residual ``|P z + C' y|_inf / max_i (|P| |z| + |C'| |y|)_i`` of the sparse QP."""
+        w = np.concatenate([z, y])
+        r = float(np.abs(self._kkt_M @ w).max())      # w is never empty (x_0 = x has n >= 1 rows)
+        scale = float((self._kkt_absM @ np.abs(w)).max())
+        return 0.0 if r == 0.0 else (r / scale if scale > 0 and math.isfinite(r) else math.inf)
 
     def _solve_daqp(self, x: np.ndarray, k: int | None) -> Solution:
         """:meth:`solve` with DAQP on the condensed QP (``x`` already validated)."""
@@ -645,6 +771,18 @@ class QPLinearMPC(LinearModelMethods):
         nx = self._nx
         out = self._daqp_map @ np.concatenate([x, U, lam[self._daqp_first:]])
         y = np.concatenate([out[nx:], lam])
+        z = np.concatenate([out[:nx], U])
+        residual = self._kkt_residual(z, y)
+        if not residual <= self.settings.kkt_tol:
+            self._daqp_reset = True
+            raise solve_error(
+                "MPC (DAQP)", x.copy(), k, "KKT residual",
+                f": DAQP reported 'optimal' but the relative KKT residual of the solution is {residual:.2e} > "
+                f"settings.kkt_tol = {self.settings.kkt_tol:.1e} (the condensed QP is ill-conditioned); use "
+                "backend='osqp' or a shorter horizon N", iterations=int(info["iterations"]))
+        self._l[:self.n] = x
+        self._u[:self.n] = x
+        self._check_feasible("MPC (DAQP)", x, k, DAQP_STATUS[1], z, int(info["iterations"]))
         return Solution(
             inputs=U.reshape(self.N, self.m),
             states=out[:nx].reshape(self.N + 1, self.n),

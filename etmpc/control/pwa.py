@@ -28,7 +28,8 @@ import numpy as np
 from .._validation import as_matrix, box_bounds, positive_int, positive_scalar
 from ..models.pwa import PWASystem
 from ..theory.ch03 import cost_norm_order
-from .base import Controller, Solution, as_controller, check_state, check_step, polyhedron, rollout
+from .base import (Controller, Solution, as_controller, check_feasible, check_state, check_step, polyhedron,
+                   rollout)
 from .linear import LinearMPCSettings, resolve_settings, solve_cvxpy
 from .._lazy import LazyModule
 
@@ -303,7 +304,9 @@ class PWAMPC:
             :meth:`PWASystem.mode`); a bad ``k``.
         SolveError
             If the status is not optimal (infeasible, solver error, and
-            ``optimal_inaccurate`` unless ``settings.accept_inaccurate``); the
+            ``optimal_inaccurate`` unless ``settings.accept_inaccurate``), or if
+            the solution violates a box or the terminal set by more than
+            ``settings.bound_tol`` (status ``"constraint violation"``); the
             message names the state, ``k`` and the status.
         """
         x = check_state(x, self.n)
@@ -321,9 +324,13 @@ class PWAMPC:
         if self._delta is not None:
             modes[1:] = np.argmax(np.asarray(self._delta.value), axis=0)
         states = np.vstack([x[None, :], np.asarray(self._X.value).T])
+        inputs = np.asarray(self._U.value).T.copy()
+        polytope = None if self.terminal_set is None else polyhedron("terminal_set", self.terminal_set, self.n)
+        check_feasible("PWA MPC", x, k, status, inputs, states, tol=self.settings.bound_tol, iterations=iterations,
+                       u_box=self._ub, x_box=self._xb, polytope=polytope)
         cost = float(self.problem.value) + float(np.linalg.norm(self.Q @ x, self.p))
         return Solution(
-            inputs=np.asarray(self._U.value).T.copy(), states=states, cost=cost, status=status,
+            inputs=inputs, states=states, cost=cost, status=status,
             iterations=iterations, solve_time=elapsed, k=k, modes=modes,
         )
 

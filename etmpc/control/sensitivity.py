@@ -15,8 +15,10 @@ theorem). Differentiating the KKT conditions with the active constraints
 
 the discrete-time neighbouring-extremal equations (5.28)-(5.34) of Section 5.7
 in one block: ``dU_dx0[0]`` is the gain ``K*(k)`` of (5.7) at ``j = 0``. The
-active set is read from the multipliers (a constraint is active when its
-multiplier exceeds ``active_tol`` relative to the largest); a constraint at its
+active set is read from the multipliers *and* the slacks (a constraint is active
+when its multiplier exceeds ``active_tol`` relative to the largest and its slack
+is below ``bound_tol``; where the two disagree, :class:`~etmpc.errors.DegenerateSolutionError`
+is raised rather than a gain computed on a guessed active set); a constraint at its
 bound with a zero multiplier is *weakly* active, and there the derivative is
 only one-sided: :attr:`Sensitivity.weakly_active` names them, so that a caller
 can see when the result is only valid locally or not at all.
@@ -100,11 +102,37 @@ class _KKTData:
 
 
 def _active_sets(data: _KKTData, active_tol: float, bound_tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Masks of the strongly active and the weakly active inequalities."""
+    """Masks of the strongly active and the weakly active inequalities; raise where slack and multiplier disagree.
+
+    A constraint is *strongly active* only if its multiplier says so (``|lam| >
+    active_tol * max(1, largest |lam|)``) **and** its slack does (``slack <=
+    bound_tol``); *inactive* if neither; *weakly active* if it sits at its bound
+    with a negligible multiplier. The fourth case, a multiplier on a constraint
+    away from its bound, violates complementarity: the solution is not accurate
+    enough to tell the active set (an interior-point solver leaves ``lam ~ mu /
+    slack`` on inactive bounds), and no gain is computed from a guess.
+
+    Raises
+    ------
+    DegenerateSolutionError
+        Naming the constraints whose slack and multiplier disagree.
+    """
     lam_in = np.abs(np.asarray(data.lam_in, dtype=float))
-    strong = lam_in > active_tol * max(1.0, float(lam_in.max(initial=0.0)))
-    weak = ~strong & (np.asarray(data.slack_in) <= bound_tol)
-    return strong, weak
+    slack = np.asarray(data.slack_in, dtype=float)
+    has_multiplier = lam_in > active_tol * max(1.0, float(lam_in.max(initial=0.0)))
+    tight = slack <= bound_tol
+    conflict = has_multiplier & ~tight
+    if conflict.any():
+        idx = np.flatnonzero(conflict)
+        detail = ", ".join(f"{data.labels[i]} (slack {slack[i]:.2g}, multiplier {lam_in[i]:.2g})" for i in idx[:5])
+        raise DegenerateSolutionError(
+            f"slack and multiplier disagree for {detail}{' ...' if idx.size > 5 else ''}: a multiplier above "
+            f"active_tol = {active_tol:.1g} (relative) on a constraint {bound_tol:.1g} or more away from its bound "
+            "violates complementarity, so the active set, hence the gain, cannot be trusted; re-solve the OCP "
+            "with tighter solver tolerances (LinearMPC: e.g. solver_options={'tol_gap_abs': 1e-12, "
+            "'tol_gap_rel': 1e-12, 'tol_feas': 1e-12} for Clarabel) or raise active_tol",
+            constraints=_labels_of(data, conflict))
+    return has_multiplier & tight, ~has_multiplier & tight
 
 
 def _solve_kkt(data: _KKTData, strong: np.ndarray, L_wp: np.ndarray, C_eq: np.ndarray,
@@ -258,10 +286,12 @@ def solution_sensitivity(mpc, solution: Solution, *, active_tol: float = 1e-6,
         From ``mpc.solve``; its multipliers fix the active set.
     active_tol : float
         An inequality (or bound) is active when ``|multiplier| > active_tol *
-        max(1, largest |multiplier|)``.
+        max(1, largest |multiplier|)`` and its slack is at most ``bound_tol``.
     bound_tol : float
-        An inactive constraint closer than this to its bound is reported as
-        weakly active.
+        A constraint is at its bound when its slack is at most this: with a
+        negligible multiplier it is reported as weakly active; with a multiplier
+        above ``active_tol`` but a larger slack, slack and multiplier disagree and
+        :class:`~etmpc.errors.DegenerateSolutionError` is raised.
 
     Returns
     -------
@@ -273,8 +303,14 @@ def solution_sensitivity(mpc, solution: Solution, *, active_tol: float = 1e-6,
         If ``mpc`` is neither a ``NonlinearMPC`` nor a ``LinearMPC`` (a PWA MILP
         is piecewise affine in ``x0``; it has no KKT system).
     ValueError
-        If ``solution`` lacks the multipliers, or the KKT matrix is singular
-        (LICQ or second-order sufficiency fails).
+        If ``solution`` lacks the multipliers.
+    DegenerateSolutionError
+        (a ``ValueError``) If the KKT matrix is singular (LICQ or second-order
+        sufficiency fails), or a constraint has a multiplier above ``active_tol``
+        but a slack above ``bound_tol`` (near a bound, an interior-point solution
+        at default tolerances: ``u0 = -0.99735`` with a multiplier ``1.5e-6`` on
+        ``u >= -1`` used to give the gain 0 where finite differences give
+        ``[-2.65, -3.44]``): the active set is not known, so no gain is returned.
 
     Notes
     -----
@@ -417,8 +453,9 @@ def neighbouring_extremal(mpc, solution: Solution, *, active_tol: float = 1e-6,
     ------
     DegenerateSolutionError
         If a constraint is weakly active (at its bound with a zero multiplier: the
-        solution has a kink in ``x_j`` and no gain exists), or a tail's KKT matrix
-        is singular. No gain is returned at a degenerate point.
+        solution has a kink in ``x_j`` and no gain exists), its slack and
+        multiplier disagree (see :func:`solution_sensitivity`), or a tail's KKT
+        matrix is singular. No gain is returned at a degenerate point.
     TypeError, ValueError
         As for :func:`solution_sensitivity`.
 
