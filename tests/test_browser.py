@@ -25,15 +25,25 @@ One full-page screenshot of a chapter page is written to
 Chromium comes from Debian (``apt-get install chromium``), never from
 ``playwright install``. Its path is ``$CHROMIUM_PATH`` or ``/usr/bin/chromium``.
 Without it these tests are skipped, except under CI (``CI`` set), where they fail.
+
+Waiting: a page is opened at ``domcontentloaded``; then the checks wait on
+conditions (the load event, every image complete, MathJax's initial typeset,
+the web fonts, no request in flight: ``local_browser.wait_until_ready``),
+polled until one deadline per page, ``$ETMPC_BROWSER_TIMEOUT`` seconds
+(default 120 s). Nothing waits on "network idle" or a fixed time, so a busy
+machine makes the test slower, not red. One Chromium serves the whole session.
 """
 
 from __future__ import annotations
 
+import http.server
 import os
 import re
 import shutil
 import sys
 import tempfile
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -41,7 +51,8 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "book" / "_tools"))
 from local_browser import (  # noqa: E402 - shared with book/_tools/build_pdf.py
-    CHROMIUM_ARGS, IMAGE_PROBE, MATH_PROBE, MATH_SELECTOR, is_local, offline_guard, serve)
+    CHROMIUM_ARGS, IMAGE_PROBE, MATH_PROBE, MATH_SELECTOR, TIMEOUT_ENV, Deadline, RequestTracker,
+    browser_timeout_s, is_local, offline_guard, serve, wait_until_ready)
 HTML_DIR = Path(os.environ.get("ETMPC_HTML_DIR") or REPO / "_build" / "html").resolve()
 SCREENSHOT_DIR = HTML_DIR.parent
 
@@ -57,10 +68,7 @@ KNOWN_HARMLESS_JS_ERRORS = [
     re.compile(r"^Identifier '(THEBE_JS_URL|thebe_selector\w*)' has already been declared$"),
 ]
 
-GOTO_TIMEOUT_MS = 30_000
-MATHJAX_TIMEOUT_MS = 20_000
-IMAGE_TIMEOUT_MS = 15_000
-
+VIEWPORT = {"width": 1280, "height": 900}
 
 
 def _ci() -> bool:
@@ -118,6 +126,22 @@ def chromium_path() -> str:
                 pytest.fail(reason + " -- required when CI is set", pytrace=False)
             pytest.skip(reason)
     return candidate
+
+
+@pytest.fixture(scope="session")
+def timeout_s() -> float:
+    """The deadline of one page, in seconds (``$ETMPC_BROWSER_TIMEOUT``, default 120)."""
+    try:
+        return browser_timeout_s()
+    except ValueError as exc:
+        pytest.fail(str(exc), pytrace=False)
+
+
+def _new_context(browser, timeout_s: float, **kwargs):
+    """A fresh context (cookies, cache) whose every Playwright call may take up to ``timeout_s``."""
+    context = browser.new_context(viewport=VIEWPORT, service_workers="block", **kwargs)
+    context.set_default_timeout(timeout_s * 1000)
+    return context
 
 
 @pytest.fixture(scope="session")
@@ -200,33 +224,130 @@ _OVERFLOW_PROBE = """
 # tests
 # --------------------------------------------------------------------------
 
+# A 1x1 PNG, and pages whose readiness comes late: a slow image (the server
+# holds it back) and a stand-in for MathJax whose initial typeset takes a while
+# or never ends. wait_until_ready must wait for each and only for them.
+_PNG_1PX = bytes.fromhex(
+    "89504e470d0a1a0a0000000d49484452000000010000000108060000001f15c489"
+    "0000000b49444154789c6360000200000500017a5eab3f0000000049454e44ae426082"
+)
+SLOW_S = 1.5
+_FAKE_MATHJAX = "<script>window.MathJax = {startup: {promise: %s}};</script>"
+_SLOW_PAGES = {
+    "/slow.html": (
+        "<!doctype html><html><head>"
+        + _FAKE_MATHJAX % f"new Promise(r => setTimeout(r, {SLOW_S * 1000:.0f}))"
+        + '</head><body><p><span class="math">x</span></p><img src="slow.png" loading="lazy"'
+        ' style="margin-top:3000px"></body></html>'
+    ),
+    "/never.html": (
+        "<!doctype html><html><head>" + _FAKE_MATHJAX % "new Promise(() => {})"
+        + '</head><body><p><span class="math">x</span></p></body></html>'
+    ),
+}
+
+
+class _SlowHandler(http.server.BaseHTTPRequestHandler):
+    def do_GET(self):  # noqa: N802 - stdlib name
+        if self.path == "/slow.png":
+            time.sleep(SLOW_S)
+            body, ctype = _PNG_1PX, "image/png"
+        elif self.path in _SLOW_PAGES:
+            body, ctype = _SLOW_PAGES[self.path].encode(), "text/html"
+        else:
+            self.send_error(404)
+            return
+        self.send_response(200)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, format, *args):  # noqa: A002 - stdlib signature
+        pass
+
+
+@pytest.fixture(scope="module")
+def slow_site():
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _SlowHandler)
+    server.daemon_threads = True
+    thread = threading.Thread(target=server.serve_forever, name="slow-http", daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(timeout=10)
+
+
+def test_browser_timeout_from_environment(monkeypatch):
+    """ETMPC_BROWSER_TIMEOUT sets the deadline; a bad value is an error that names the variable."""
+    monkeypatch.delenv(TIMEOUT_ENV, raising=False)
+    assert browser_timeout_s() == 120.0
+    monkeypatch.setenv(TIMEOUT_ENV, " 300 ")
+    assert browser_timeout_s() == 300.0
+    for bad in ("abc", "0", "-5", "inf", "nan"):
+        monkeypatch.setenv(TIMEOUT_ENV, bad)
+        with pytest.raises(ValueError, match=TIMEOUT_ENV):
+            browser_timeout_s()
+
+
+def test_wait_until_ready_waits_for_image_and_typeset(browser, slow_site):
+    """Opened at domcontentloaded, the page is ready only once the slow image and the typeset are done."""
+    context = _new_context(browser, 60)
+    try:
+        page = context.new_page()
+        requests = RequestTracker().attach(page)
+        page.goto(f"{slow_site}/slow.html", wait_until="domcontentloaded")
+        ready = wait_until_ready(page, Deadline.start(60), requests)
+        assert ready.ok, ready.describe()
+        assert ready.seconds >= SLOW_S * 0.8, ready
+        state = page.evaluate(
+            "() => [document.images[0].complete, document.images[0].naturalWidth, window.__etmpcMathJax,"
+            " document.readyState]")
+        assert state == [True, 1, "done", "complete"]
+        assert page.evaluate(IMAGE_PROBE, 1000) == []
+    finally:
+        context.close()
+
+
+def test_wait_until_ready_stops_at_the_deadline(browser, slow_site):
+    """A typeset that never ends fails at the deadline (not earlier, not a fixed 30 s) and says what is missing."""
+    context = _new_context(browser, 60)
+    try:
+        page = context.new_page()
+        requests = RequestTracker().attach(page)
+        page.goto(f"{slow_site}/never.html", wait_until="domcontentloaded")
+        t0 = time.monotonic()
+        ready = wait_until_ready(page, Deadline.start(2.0), requests)
+        waited = time.monotonic() - t0
+        assert not ready.ok and ready.gave_up is None
+        assert 1.9 <= waited < 15, waited
+        assert any("MathJax typesetting not done (pending)" in m for m in ready.missing), ready.missing
+        assert "ETMPC_BROWSER_TIMEOUT" in ready.describe()
+    finally:
+        context.close()
+
+
 if PAGES:
 
     @pytest.mark.parametrize("rel", PAGES)
-    def test_page_renders_offline(rel, browser, base_url):
+    def test_page_renders_offline(rel, browser, base_url, timeout_s):
         problems: list[str] = []
         offline: list[str] = []
-        failed: list[str] = []
         bad_status: list[str] = []
         js_errors: list[str] = []
         console_errors: list[str] = []
 
-        context = browser.new_context(
-            viewport={"width": 1280, "height": 900},
-            color_scheme="light",
-            reduced_motion="reduce",
-            service_workers="block",
-        )
+        deadline = Deadline.start(timeout_s)
+        context = _new_context(browser, timeout_s, color_scheme="light", reduced_motion="reduce")
         try:
 
             context.route("**/*", offline_guard(offline))
             page = context.new_page()
-            page.on(
-                "requestfailed",
-                lambda r: None
-                if not is_local(r.url)  # already reported as an offline violation
-                else failed.append(f"{r.url} ({r.failure})"),
-            )
+            requests = RequestTracker().attach(page)  # .failed: local requests that failed
+            failed = requests.failed
             page.on(
                 "response",
                 lambda r: bad_status.append(f"{r.status} {r.url}") if r.status >= 400 else None,
@@ -244,26 +365,22 @@ if PAGES:
             )
 
             url = f"{base_url}/{rel}"
-            response = page.goto(url, wait_until="networkidle", timeout=GOTO_TIMEOUT_MS)
+            response = page.goto(url, wait_until="domcontentloaded", timeout=deadline.remaining_ms())
             if response is None or not response.ok:
                 problems.append(
                     f"page itself: {response.status if response else 'no response'} {url}"
                 )
+            ready = wait_until_ready(page, deadline, requests)
+            if not ready.ok:
+                problems.append(ready.describe())
 
             n_math = page.locator(MATH_SELECTOR).count()
             if n_math:
-                # Do not sit out the MathJax timeout when its script already failed.
-                mj_scripts = page.evaluate(
-                    "() => Array.from(document.scripts).map(s => s.src)"
-                    ".filter(s => /mathjax/i.test(s))"
-                )
-                mj_failed = [
-                    u for u in mj_scripts if any(u in f for f in failed + bad_status + offline)
-                ]
-                if mj_failed:
-                    res = {"ok": False, "error": f"MathJax script did not load: {mj_failed}"}
+                if ready.gave_up or not ready.state["mathjaxScripts"]:
+                    # Do not sit out the deadline when MathJax cannot come.
+                    res = {"ok": False, "error": ready.gave_up or "no MathJax script in the page"}
                 else:
-                    res = page.evaluate(MATH_PROBE, [MATH_SELECTOR, MATHJAX_TIMEOUT_MS])
+                    res = page.evaluate(MATH_PROBE, [MATH_SELECTOR, deadline.remaining_ms()])
                 if not res["ok"]:
                     problems.append(f"MathJax: {res['error']} ({n_math} math elements on page)")
                 else:
@@ -281,15 +398,12 @@ if PAGES:
                         )
                     if res["fontErrors"]:
                         problems.append(f"web fonts failed to load: {res['fontErrors']}")
-                # Fonts and autoloaded TeX extensions are fetched lazily while
-                # typesetting: let those requests finish so that failures count.
-                page.wait_for_load_state("networkidle", timeout=GOTO_TIMEOUT_MS)
 
             raw_tex = page.evaluate(_RAW_TEX_PROBE)
             if raw_tex:
                 problems.append(f"unrendered TeX in page text: {raw_tex[:10]}")
 
-            broken_imgs = page.evaluate(IMAGE_PROBE, IMAGE_TIMEOUT_MS)
+            broken_imgs = page.evaluate(IMAGE_PROBE, deadline.remaining_ms())
             if broken_imgs:
                 srcs = [
                     b["src"] + (" (timed out)" if b["timedOut"] else "") for b in broken_imgs
@@ -304,6 +418,12 @@ if PAGES:
                 name = rel[: -len(".html")].replace("/", "_")
                 SCREENSHOT_DIR.mkdir(parents=True, exist_ok=True)
                 page.screenshot(path=str(SCREENSHOT_DIR / f"screenshot_{name}.png"), full_page=True)
+            # Anything fetched lazily after the first look (a MathJax extension,
+            # a font) has finished too, so that its failure counts.
+            if ready.ok:
+                settled = wait_until_ready(page, deadline, requests)
+                if not settled.ok:
+                    problems.append("after the checks: " + settled.describe())
         finally:
             context.close()
 
@@ -334,12 +454,16 @@ else:
 
 if (HTML_DIR / "book" / "ledger.html").is_file():
 
-    def test_ledger_table_filters_and_sorts(browser, base_url):
+    def test_ledger_table_filters_and_sorts(browser, base_url, timeout_s):
         """The entries table of the ledger page: the search box, the status menu and a sort (book/_js/ledger.js)."""
-        context = browser.new_context(viewport={"width": 1280, "height": 900}, service_workers="block")
+        deadline = Deadline.start(timeout_s)
+        context = _new_context(browser, timeout_s)
         try:
             page = context.new_page()
-            page.goto(f"{base_url}/book/ledger.html", wait_until="load")
+            requests = RequestTracker().attach(page)
+            page.goto(f"{base_url}/book/ledger.html", wait_until="domcontentloaded", timeout=deadline.remaining_ms())
+            ready = wait_until_ready(page, deadline, requests)
+            assert ready.ok, ready.describe()
             rows = "table.ledger-entries tbody tr"
             total = page.locator(rows).count()
             assert total > 10

@@ -32,7 +32,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "etmpc"
 
 LAYERS = {
-    "errors": 0, "ledger": 0, "report": 0,
+    "errors": 0, "ledger": 0, "report": 0, "_determinism": 0,
     "_validation": 1, "_lazy": 1,
     "models": 2,
     "linalg": 3,

@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 from etmpc.ledger import (
-    STATUSES,
     Ledger,
     Printed,
     Verdict,
@@ -56,7 +55,7 @@ def test_numeric_status_uses_printed_precision(tmp_ledger):
     assert led.record("ch09.x", ours=0.29336).status == "reproduced"
     assert led.record("ch09.x", ours=0.2935, note="n", replace=True).status == "differs"
     with pytest.raises(ValueError, match="needs a note"):
-        Ledger(9, tmp_ledger).record("ch09.x", ours=0.3, verdict=Verdict("differs"))
+        Ledger(9, tmp_ledger).record("ch09.x", ours=0.3, verdict=exact(False, ""))
 
 
 def test_write_requires_all_entries(tmp_ledger):
@@ -85,7 +84,7 @@ def test_bad_input(tmp_ledger):
     import numpy as np
 
     led = Ledger(9, tmp_ledger)
-    with pytest.raises(ValueError, match="status must be one of"):
+    with pytest.raises(TypeError, match="not typed"):
         Verdict("ok")
     with pytest.raises(TypeError, match="verdict must be a Verdict"):
         led.record("ch09.y", ours="x", verdict="differs", note="n")

@@ -19,6 +19,11 @@ with Sphinx's smart quotes undone.
 Without the PDF (or without pypdf) the tests are skipped, except under CI
 (``CI`` set), where they fail. ``make test`` does not run this file (the PDF is
 built afterwards, by ``make pdf``).
+
+Two more tests print a tiny page with ``build_pdf.print_pdf`` (they need
+Chromium, not the book): the print waits for a slow typeset (a condition, not
+a fixed time), and a typeset that never ends fails at the print's deadline,
+saying so.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import sys
+import time
 import unicodedata
 from functools import lru_cache
 from pathlib import Path
@@ -35,6 +42,9 @@ import yaml
 
 REPO = Path(__file__).resolve().parent.parent
 PDF = Path(os.environ.get("ETMPC_PDF") or REPO / "_build" / "pdf" / "etmpc-book.pdf").resolve()
+sys.path.insert(0, str(REPO / "book" / "_tools"))
+import build_pdf  # noqa: E402 - book/_tools/build_pdf.py
+from local_browser import Deadline  # noqa: E402
 
 RAW_TEX = ("$$", "\\frac", "\\begin{")
 
@@ -256,3 +266,70 @@ def test_no_raw_tex(pdf, tex):
         f"the book's code cells, outputs and code blocks: TeX printed untypeset "
         f"(MathJax not finished, or math outside $...$):\n  " + "\n  ".join(hits[:15])
     )
+
+
+# --------------------------------------------------------------------------
+# print_pdf waits on conditions (a tiny page, no book needed)
+# --------------------------------------------------------------------------
+
+# A stand-in for MathJax: its initial typeset (MathJax.startup.promise) ends
+# after TYPESET_MS, putting the text TYPESET_DONE into the one formula; or never.
+TYPESET_MS = 1500
+_TINY_PAGE = """<!doctype html><html><head><meta charset="utf-8"><script>
+window.MathJax = {startup: {promise: %s}};
+</script></head><body><div class="bd-article"><span id="document-intro"></span><h1>Tiny</h1>
+<p>Before <span class="math">x</span> after.</p></div></body></html>"""
+_TYPESET = (
+    "new Promise(r => setTimeout(() => {"
+    " const c = document.createElement('mjx-container'); c.textContent = 'TYPESET_DONE';"
+    " document.querySelector('span.math').replaceChildren(c); r(); }, %d))" % TYPESET_MS
+)
+
+
+def _tiny_site(tmp_path: Path, promise: str) -> Path:
+    page = tmp_path / "_build" / "singlehtml" / "intro.html"
+    page.parent.mkdir(parents=True)
+    page.write_text(_TINY_PAGE % promise, encoding="utf-8")
+    return page
+
+
+def _chromium() -> str:
+    try:
+        import playwright.sync_api  # noqa: F401 - pinned in requirements.txt
+        return build_pdf.find_chromium()
+    except (ImportError, build_pdf.PdfBuildError) as exc:
+        _skip_or_fail(f"cannot print: {exc}")
+
+
+def test_print_waits_for_typeset(tmp_path):
+    """The print starts once the (slow) typeset is done: its text is in the PDF."""
+    chromium = _chromium()
+    out = tmp_path / "tiny.pdf"
+    t0 = time.monotonic()
+    n_docs, n_math, _ = build_pdf.print_pdf(_tiny_site(tmp_path, _TYPESET), out, chromium,
+                                            deadline=Deadline.start(120))
+    assert time.monotonic() - t0 >= TYPESET_MS / 1000 * 0.8
+    assert (n_docs, n_math) == (1, 1)
+    from pypdf import PdfReader
+    assert "TYPESET_DONE" in "".join(pg.extract_text() or "" for pg in PdfReader(out).pages)
+
+
+def test_print_fails_at_its_deadline(tmp_path):
+    """A typeset that never ends: no PDF, an error at the deadline that says what it waited for."""
+    chromium = _chromium()
+    out = tmp_path / "never.pdf"
+    t0 = time.monotonic()
+    with pytest.raises(build_pdf.PdfBuildError, match="MathJax typesetting not done"):
+        build_pdf.print_pdf(_tiny_site(tmp_path, "new Promise(() => {})"), out, chromium,
+                            deadline=Deadline.start(3))
+    assert time.monotonic() - t0 < 60
+    assert not out.exists()
+
+
+def test_print_deadline_from_environment(monkeypatch):
+    """The print's deadline scales with ETMPC_BROWSER_TIMEOUT; a bad value is a PdfBuildError naming it."""
+    monkeypatch.setenv("ETMPC_BROWSER_TIMEOUT", "30")
+    assert build_pdf.print_deadline().seconds == 30 * build_pdf.PDF_TIMEOUT_FACTOR
+    monkeypatch.setenv("ETMPC_BROWSER_TIMEOUT", "soon")
+    with pytest.raises(build_pdf.PdfBuildError, match="ETMPC_BROWSER_TIMEOUT"):
+        build_pdf.print_deadline()

@@ -88,7 +88,13 @@ def test_categorical_claim_with_chance_model():
 
 
 def test_every_reading_failing_is_an_error():
+    def refuses(a):
+        raise ValueError(f"reading {a} is outside the model's hypotheses")
+
     with pytest.raises(RuntimeError, match="every reading failed"):
+        explore_readings(refuses, [Axis("a", {"x": 1})], Printed("1.0"))
+    # a programming error (a wrong keyword) is not a failed reading: it propagates
+    with pytest.raises(TypeError, match="unexpected keyword"):
         explore_readings(lambda wrong_name: 1.0, [Axis("a", {"x": 1})], Printed("1.0"))
 
 

@@ -13,7 +13,8 @@ RESULTS = Path(__file__).resolve().parents[1] / "book" / "results"
 
 
 def test_rows_store_median_min_max_and_refuse_bad_input(tmp_path):
-    (tmp_path / "ledger").mkdir()
+    (tmp_path / "ledger" / "thesis").mkdir(parents=True)
+    (tmp_path / "ledger" / "thesis" / "ch09.yaml").write_text("[]\n", encoding="utf-8")
     s = Savings(9, tmp_path / "ledger")
     row = s.add("ex", "event", steps=10, solves=[4, 6, 5], cost_ratio=[1.0, 1.2, 1.1])
     assert row.solves == [5.0, 4.0, 6.0] and row.baseline_solves == [10.0, 10.0, 10.0]

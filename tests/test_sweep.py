@@ -120,14 +120,14 @@ def test_table_layout_order_and_seeds():
 def test_failures_counted_and_shown_never_dropped():
     df = run_sweep(analytic, ANALYTIC_GRID, seeds=3, backend="serial", failed_if=big_n)
     assert len(df) == 3 * 2 * 3                                   # every run has its row
-    raised = df[df["failure"] == "SolveError (infeasible)"]
+    raised = df[df["failure"] == "SolveError (infeasible): no solution"]   # class, status, message
     assert list(zip(raised["a"], raised["b"], raised["seed"])) == [(2, 0.5, 1), (2, -1.0, 1)]
     assert raised[["y", "n"]].isna().all().all()                  # a run that raised has no metrics
     flagged = df[df["failure"] == "n too big"]
     assert (flagged["n"] >= 5).all() and len(flagged) == 2        # flagged runs keep their metrics
     text = sweep_failure_text(df)
     assert text.startswith("4 of 18 runs failed: ")
-    assert "SolveError (infeasible) (a=2, b=0.5, seed 1; a=2, b=-1.0, seed 1)" in text
+    assert "SolveError (infeasible): no solution (a=2, b=0.5, seed 1; a=2, b=-1.0, seed 1)" in text
     assert "n too big (a=3, b=0.5, seed 2; a=3, b=-1.0, seed 2)" in text
     s = summarise_sweep(df)
     assert list(s["runs"]) == [3] * 6 and list(s["failed"]) == [0, 0, 1, 1, 1, 1]
@@ -137,7 +137,7 @@ def test_failures_counted_and_shown_never_dropped():
 
 def test_a_point_whose_runs_all_fail_has_nan_statistics():
     df = run_sweep(analytic, {"a": [1, 2], "b": [1.0]}, seeds=[1], backend="serial")
-    assert sweep_failure_text(df) == "1 of 2 runs failed: SolveError (infeasible) (a=2, b=1.0, seed 1)"
+    assert sweep_failure_text(df) == "1 of 2 runs failed: SolveError (infeasible): no solution (a=2, b=1.0, seed 1)"
     s = summarise_sweep(df, spec=".3g")
     assert list(s["failed"]) == [0, 1] and s.loc[1, "y"] == "nan [nan, nan]"
     assert np.isnan(summarise_sweep(df).loc[1, "n median"])
@@ -154,7 +154,7 @@ def test_empty_grid_is_run_seeds_as_a_table():
     for m in ("y", "n"):
         assert tuple(s.loc[0, [f"{m} median", f"{m} min", f"{m} max"]]) == seeds.stat(m)
     assert summarise_sweep(df, spec=".3g").loc[0, "y"] == seeds.fmt("y")
-    assert sweep_failure_text(df) == "1 of 5 runs failed: SolveError (infeasible) (seed 1)"
+    assert sweep_failure_text(df) == "1 of 5 runs failed: SolveError (infeasible): no solution (seed 1)"
 
 
 def test_deterministic_and_seed_dependent():

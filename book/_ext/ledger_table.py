@@ -15,10 +15,20 @@ declared as dependencies of the page, so a changed result rebuilds it.
 The thesis side is MyST: an entry's ``claim``, ``source`` and a string ``thesis``
 value are parsed as inline MyST (``$...$`` math, ``*emphasis*``) with the page's
 parser (so the directive belongs on a MyST page, with the ``dollarmath`` extension).
-The computed side (``ours``, ``note``) is plain text. For the search box of
+The computed side (``ours``, ``note``) is plain text. Raw HTML is never passed through: an
+HTML tag typed in a MyST field (``<script>``) is shown as the text typed, and a link to
+a ``javascript:``/``data:`` address as its text. A list of printed numbers keeps their
+printed digits (``[0.10, 2.50]``). For the search box of
 ``book/_js/ledger.js``, which filters on a row's text, each row whose thesis side
 holds math also carries it as plain words in a hidden ``span.ledger-search-text``
 (MathJax renders ``$\\mu$`` as a glyph, so "mu" would no longer be found otherwise).
+
+The ledger is validated at the start of every build (the ``builder-inited`` event), also
+an incremental one in which the ledger page is not read again, so a new or changed broken
+``chNN.json`` or ``thesis/chNN.yaml`` fails the build with the file and the entry named
+(:class:`LedgerError`, printed without a traceback). A result
+file added or removed since the last build makes the ledger page be read again
+(``env-get-outdated``).
 """
 
 from __future__ import annotations
@@ -30,10 +40,37 @@ from pathlib import Path
 
 from docutils import nodes
 from sphinx import addnodes
-from sphinx.errors import ExtensionError
+from sphinx.errors import SphinxError
 from sphinx.util.docutils import SphinxDirective
 
 from etmpc.ledger import STATUSES, thesis_files, validate_ledger
+
+LEDGER_PATH = "book/ledger"
+_PRINTED = re.compile(r"[-+]?\d+(\.\d*)?")
+_SAFE_SCHEMES = ("http", "https", "mailto")
+
+
+class LedgerError(SphinxError):
+    """The reproduction ledger or the savings files are invalid (the message names the file and the entry)."""
+
+    category = "Reproduction ledger error"
+
+
+def check_ledger(ledger_dir) -> None:
+    """Validate a ledger folder: raise :class:`LedgerError` listing every problem (file and entry).
+
+    A folder that does not exist is skipped (a project without a ledger).
+    """
+    ledger_dir = Path(ledger_dir)
+    if ledger_dir.is_dir():
+        _, problems = validate_ledger(ledger_dir)
+        if problems:
+            raise LedgerError(f"the reproduction ledger ({ledger_dir}) is invalid:\n  " + "\n  ".join(problems))
+
+
+def _result_files(folder: Path) -> tuple[str, ...]:
+    """The files the ledger page is made from, as the build sees them (for ``env-get-outdated``)."""
+    return tuple(str(p) for p in (*thesis_files(folder), *sorted(folder.glob("ch*.json"))))
 
 
 
@@ -43,6 +80,44 @@ def _fmt(value) -> str:
     if isinstance(value, str):
         return value
     return json.dumps(value, ensure_ascii=False)
+
+
+def thesis_text(value) -> str:
+    """A thesis value that is not a string, as text; printed numbers (their printed text) keep their digits.
+
+    >>> thesis_text(["0.10", "2.50", "as printed"])
+    '[0.10, 2.50, "as printed"]'
+    """
+    if isinstance(value, list):
+        return "[" + ", ".join(thesis_text(v) for v in value) + "]"
+    if isinstance(value, str):
+        return value if _PRINTED.fullmatch(value) else json.dumps(value, ensure_ascii=False)
+    return _fmt(value)
+
+
+def _unsafe(node) -> bool:
+    """Raw HTML, or a link to an address that runs code (``javascript:``, ``data:``)."""
+    if isinstance(node, nodes.raw):
+        return True
+    if isinstance(node, nodes.reference):
+        m = re.match(r"\s*([A-Za-z][A-Za-z0-9+.-]*):", node.get("refuri", ""))
+        return m is not None and m.group(1).lower() not in _SAFE_SCHEMES
+    return False
+
+
+def escape_html(parsed: list) -> list:
+    """Parsed inline MyST with raw HTML and unsafe links turned into the text typed (escaped on output)."""
+    out = []
+    for node in parsed:
+        if _unsafe(node):
+            out.append(nodes.Text(node.rawsource or node.astext()))
+            continue
+        if isinstance(node, nodes.Element):
+            for sub in list(node.findall(_unsafe)):
+                if sub is not node:
+                    sub.replace_self(nodes.Text(sub.rawsource or sub.astext()))
+        out.append(node)
+    return out
 
 
 def _has_math(value) -> bool:
@@ -128,15 +203,15 @@ class LedgerTable(SphinxDirective):
 
     def run(self):
         src_dir = Path(self.env.srcdir)
-        folder = src_dir / self.options.get("path", "book/ledger")
+        folder = src_dir / self.options.get("path", LEDGER_PATH)
         self.env.note_dependency(__file__)  # a change to this directive rebuilds the page
-        for f in thesis_files(folder):
-            self.env.note_dependency(str(f))
-        for f in sorted(folder.glob("ch*.json")):
-            self.env.note_dependency(str(f))
+        files = _result_files(folder)
+        for f in files:
+            self.env.note_dependency(f)
+        _ledger_pages(self.env)[self.env.docname] = (str(folder), files)
         entries, problems = validate_ledger(folder)
         if problems:
-            raise ExtensionError("the reproduction ledger is invalid:\n  " + "\n  ".join(problems))
+            raise LedgerError(f"the reproduction ledger ({folder}) is invalid:\n  " + "\n  ".join(problems))
         docs = self._chapter_docs()
         std = self.env.get_domain("std")
         for ch in sorted({e["chapter"] for e in entries}):   # {ref}`... <ledger-chapter-5>` from the pages
@@ -170,13 +245,13 @@ class LedgerTable(SphinxDirective):
     def _myst(self, text: str) -> list[nodes.Node]:
         """``text`` parsed as inline MyST by the page's parser (a MyST problem is a build warning)."""
         parsed, messages = self.parse_inline(text, lineno=self.lineno)
-        return [*parsed, *messages]
+        return [*escape_html(parsed), *messages]
 
     def _thesis_cell(self, value) -> list[nodes.Node]:
-        """The printed value: a string as inline MyST, anything else (a list, a number) as JSON text."""
+        """The printed value: a string as inline MyST, anything else (a list, null) as text (:func:`thesis_text`)."""
         if isinstance(value, str):
             return [nodes.paragraph("", "", *self._myst(value))]
-        return [nodes.paragraph(text=_fmt(value))]
+        return [nodes.paragraph(text=thesis_text(value))]
 
     def _entries_table(self, entries, docs: dict[int, str]) -> nodes.table:
         """Four columns that fit the page: entry (id, source, claim), thesis, ours, status and note.
@@ -225,6 +300,37 @@ class LedgerTable(SphinxDirective):
                       classes=("ledger-table", "ledger-entries"), row_ids=ids, widths_given=True)
 
 
+def _ledger_pages(env) -> dict:
+    """``docname -> (ledger folder, files)`` of the pages holding the directive (kept in the environment)."""
+    if not hasattr(env, "etmpc_ledger_pages"):
+        env.etmpc_ledger_pages = {}
+    return env.etmpc_ledger_pages
+
+
+def _validate_at_build_start(app) -> None:
+    """``builder-inited``: every build, incremental or not, validates the ledger (``ledger_path``)."""
+    check_ledger(Path(app.srcdir) / app.config.ledger_path)
+
+
+def _outdated(app, env, added, changed, removed) -> list[str]:
+    """``env-get-outdated``: a ledger page whose set of files changed (a new ``chNN.json``) is read again."""
+    return [doc for doc, (folder, files) in _ledger_pages(env).items()
+            if doc not in removed and _result_files(Path(folder)) != tuple(files)]
+
+
+def _purge(app, env, docname) -> None:
+    _ledger_pages(env).pop(docname, None)
+
+
+def _merge(app, env, docnames, other) -> None:
+    _ledger_pages(env).update({d: v for d, v in _ledger_pages(other).items() if d in docnames})
+
+
 def setup(app):
     app.add_directive("ledger-table", LedgerTable)
+    app.add_config_value("ledger_path", LEDGER_PATH, "env")
+    app.connect("builder-inited", _validate_at_build_start)
+    app.connect("env-get-outdated", _outdated)
+    app.connect("env-purge-doc", _purge)
+    app.connect("env-merge-info", _merge)
     return {"version": "0.1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -18,7 +18,12 @@ Two steps:
    Chromium (``$CHROMIUM_PATH``, else ``/usr/bin/chromium``; never
    ``playwright install``), and printed with Playwright's ``page.pdf`` once
    MathJax has finished typesetting (``MathJax.startup.promise``), the web
-   fonts are loaded and every image is decoded. Print CSS (below) hides the
+   fonts are loaded, every image is decoded and no request is in flight: the
+   page is opened at ``domcontentloaded`` and these conditions are polled
+   (``local_browser.wait_until_ready``), never a fixed wait or "network idle".
+   The whole print has one deadline, :data:`PDF_TIMEOUT_FACTOR` times
+   ``$ETMPC_BROWSER_TIMEOUT`` (default 120 s, so 20 min: an upper bound for a
+   busy machine; an idle one needs well under a minute). Print CSS (below) hides the
    navigation, sidebars and buttons, wraps code, starts every page of the
    book on a new sheet and keeps figures whole.
 
@@ -44,7 +49,8 @@ from urllib.parse import urlsplit
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from local_browser import (  # noqa: E402 - the same folder
-    CHROMIUM_ARGS, IMAGE_PROBE, MATH_PROBE, MATH_SELECTOR, is_local, offline_guard, serve)
+    CHROMIUM_ARGS, IMAGE_PROBE, MATH_PROBE, MATH_SELECTOR, Deadline, RequestTracker, browser_timeout_s,
+    offline_guard, serve, wait_until_ready)
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_WORK_DIR = REPO / "_build" / "pdf"
@@ -61,12 +67,10 @@ KNOWN_ABSENT = {
     "/_static/sphinx-codeautolink.css": "text/css",
 }
 
-GOTO_TIMEOUT_MS = 120_000
-# The single page holds every formula of the book: typesetting takes a while
-# on a busy machine. These are upper bounds, not expectations.
-MATHJAX_TIMEOUT_MS = 300_000
-IMAGE_TIMEOUT_MS = 120_000
-PDF_TIMEOUT_MS = 600_000
+# The single page holds every page of the book (every formula, every image):
+# its deadline, for opening, typesetting, checking and printing together, is
+# this many times that of one page of the browser test ($ETMPC_BROWSER_TIMEOUT).
+PDF_TIMEOUT_FACTOR = 10
 
 # A4 with room for the page-number footer.
 PAGE_WIDTH_MM = 210.0
@@ -290,26 +294,25 @@ def build_singlehtml(repo: Path, work_dir: Path) -> Path:
     return page
 
 
-def _wait_for_requests(page, pending: dict, timeout_ms: int, quiet_ms: int = 1000) -> None:
-    """Wait until no request has been in flight for ``quiet_ms``."""
-    deadline = time.monotonic() + timeout_ms / 1000
-    quiet_since = None
-    while time.monotonic() < deadline:
-        if pending:
-            quiet_since = None
-        elif quiet_since is None:
-            quiet_since = time.monotonic()
-        elif time.monotonic() - quiet_since >= quiet_ms / 1000:
-            return
-        page.wait_for_timeout(100)
-    raise PdfBuildError(
-        f"requests still in flight after {timeout_ms / 1000:.0f} s: "
-        f"{sorted(pending.values())[:10]}"
-    )
+def print_deadline() -> Deadline:
+    """The deadline of one print: :data:`PDF_TIMEOUT_FACTOR` x ``$ETMPC_BROWSER_TIMEOUT`` from now.
+
+    Raises
+    ------
+    PdfBuildError
+        If ``$ETMPC_BROWSER_TIMEOUT`` is not a positive number of seconds.
+    """
+    try:
+        return Deadline.start(PDF_TIMEOUT_FACTOR * browser_timeout_s())
+    except ValueError as exc:
+        raise PdfBuildError(str(exc)) from None
 
 
-def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
+def print_pdf(html: Path, pdf: Path, chromium: str, deadline: Deadline | None = None) -> tuple[int, int, int]:
     """Print the single HTML page ``html`` to ``pdf`` with headless Chromium.
+
+    ``deadline`` (default :func:`print_deadline`) bounds the whole print: every
+    wait polls its condition until then.
 
     Returns
     -------
@@ -329,6 +332,7 @@ def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
     while site.name != "singlehtml" and site != site.parent:
         site = site.parent
     rel = html.relative_to(site).as_posix()
+    deadline = print_deadline() if deadline is None else deadline
     problems: list[str] = []
     offline: list[str] = []
     failed: list[str] = []
@@ -343,6 +347,7 @@ def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
                 viewport={"width": PRINT_WIDTH_PX, "height": 1000}, color_scheme="light",
                 reduced_motion="reduce", service_workers="block",
             )
+            context.set_default_timeout(deadline.remaining_ms())
 
             def known_absent(route) -> bool:
                 path = urlsplit(route.request.url).path
@@ -353,28 +358,23 @@ def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
 
             context.route("**/*", offline_guard(offline, fulfil=known_absent))
             page = context.new_page()
-            pending: dict[object, str] = {}
-            page.on("request", lambda r: pending.__setitem__(r, r.url))
-            page.on("requestfinished", lambda r: pending.pop(r, None))
-
-            def on_failed(r):
-                pending.pop(r, None)
-                if is_local(r.url):
-                    failed.append(f"{r.url} ({r.failure})")
-
-            page.on("requestfailed", on_failed)
+            requests = RequestTracker().attach(page)  # .failed: local requests that failed
             page.on("response", lambda r: failed.append(f"HTTP {r.status} {r.url}")
                     if r.status >= 400 else None)
             page.emulate_media(media="print")
             _log(f"opening {rel} as {base_url}/")
-            page.goto(f"{base_url}/", wait_until="load", timeout=GOTO_TIMEOUT_MS)
+            page.goto(f"{base_url}/", wait_until="domcontentloaded", timeout=deadline.remaining_ms())
             page.add_style_tag(content=PRINT_CSS)
             n_docs = page.evaluate(_PREPARE_JS, rel)
-            mj_failed = [f for f in failed if "mathjax" in f.lower()]
-            if mj_failed:
-                raise PdfBuildError(f"MathJax did not load: {mj_failed[:5]}")
-            _log("waiting for MathJax to typeset")
-            mj = (page.evaluate(MATH_PROBE, [MATH_SELECTOR, MATHJAX_TIMEOUT_MS])
+            _log("waiting for the page: MathJax typesetting, images, fonts "
+                 f"(deadline {deadline.seconds:.0f} s)")
+            ready = wait_until_ready(page, deadline, requests)
+            if ready.gave_up:
+                raise PdfBuildError(ready.describe())
+            if not ready.ok:
+                problems.append(ready.describe())
+            _log(f"page ready after {ready.seconds:.1f} s" if ready.ok else ready.describe())
+            mj = (page.evaluate(MATH_PROBE, [MATH_SELECTOR, deadline.remaining_ms()])
                   if page.locator(MATH_SELECTOR).count() else
                   {"ok": True, "mathElements": 0, "bad": [], "merrors": []})
             if not mj["ok"]:
@@ -387,7 +387,7 @@ def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
                 if mj.get("fontErrors"):
                     problems.append(f"web fonts failed to load: {mj['fontErrors']}")
             n_images = page.evaluate("document.images.length")
-            broken = page.evaluate(IMAGE_PROBE, IMAGE_TIMEOUT_MS)
+            broken = page.evaluate(IMAGE_PROBE, deadline.remaining_ms())
             if broken:
                 problems.append("images not loaded: " + str(
                     [b["src"] + (" (timed out)" if b["timedOut"] else "") for b in broken][:10]))
@@ -397,8 +397,13 @@ def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
                     f"{len(overflow)} elements wider than the printed text width "
                     f"({PRINT_WIDTH_PX} px), would be clipped: {overflow[:10]}"
                 )
-            # Fonts and MathJax extensions load lazily while typesetting.
-            _wait_for_requests(page, pending, GOTO_TIMEOUT_MS)
+            # Anything fetched lazily after the first look (a MathJax extension,
+            # a font) has finished too, so that its failure counts.
+            if ready.ok:
+                settled = wait_until_ready(page, deadline, requests)
+                if not settled.ok:
+                    problems.append("after the checks: " + settled.describe())
+            failed.extend(requests.failed)
             if offline:
                 problems.append(f"requests leaving 127.0.0.1: {sorted(set(offline))[:10]}")
             if failed:
@@ -408,7 +413,7 @@ def print_pdf(html: Path, pdf: Path, chromium: str) -> tuple[int, int, int]:
             _log(f"printing {mj.get('mathElements', 0)} formulas, "
                  f"{n_images} images to {pdf}")
             pdf.parent.mkdir(parents=True, exist_ok=True)
-            page.set_default_timeout(PDF_TIMEOUT_MS)
+            page.set_default_timeout(deadline.remaining_ms())
             tmp_pdf = pdf.with_name(pdf.name + ".part")
             page.pdf(
                 path=str(tmp_pdf), format="A4", margin=PDF_MARGIN,
@@ -427,6 +432,7 @@ def build_pdf(output: Path = DEFAULT_OUTPUT, work_dir: Path = DEFAULT_WORK_DIR,
               skip_html: bool = False) -> PdfBuild:
     """Build the singlehtml page (unless ``skip_html``) and print it to ``output``."""
     chromium = find_chromium()
+    print_deadline()  # a bad $ETMPC_BROWSER_TIMEOUT fails now, not after the HTML build
     t0 = time.perf_counter()
     if skip_html:
         html = work_dir / "_build" / "singlehtml" / f"{_root_docname(REPO)}.html"

@@ -39,9 +39,10 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..ledger import Printed, Verdict
+from ..errors import RUN_FAILURES, is_run_failure
+from ..ledger import Printed, Verdict, readings_verdict
 
-__all__ = ["Axis", "Reading", "ReadingsReport", "explore_readings"]
+__all__ = ["DISTINCT_RTOL", "Axis", "Reading", "ReadingsReport", "distinct_values", "explore_readings"]
 
 
 @dataclass(frozen=True)
@@ -178,7 +179,12 @@ class ReadingsReport:
         """One sentence: hits, tries, chance."""
         chance = "n/a" if self.chance is None else f"{self.chance:.2g}"
         return (f"{len(self.hits)} of {len(self.readings)} readings reproduce {self.printed!s} "
-                f"({self.n_distinct} distinct values, {len(self.failed)} failed; chance alone: {chance})")
+                f"({self.n_distinct} distinct values{self._to_tol}, {len(self.failed)} failed; "
+                f"chance alone: {chance})")
+
+    @property
+    def _to_tol(self) -> str:
+        return f" to {DISTINCT_RTOL:.0e}" if self.numeric else ""
 
     def verdict(self) -> Verdict:
         """The ledger verdict (see the module docstring), with the best reading attached."""
@@ -188,21 +194,21 @@ class ReadingsReport:
                    "tried": len(self.readings), "distinct": self.n_distinct,
                    "chance": None if self.chance is None else float(f"{self.chance:.2g}"),
                    "summary": self.summary()}
-        match, miss = ("reproduced", "differs") if self.numeric else ("qualitative-match", "qualitative-mismatch")
         if self.literal.hit:
-            return Verdict(match, f"The literal reading reproduces {self.printed}. {self.summary()}.", reading)
-        small = self.chance is not None and self.chance < self.chance_threshold
-        if self.hits and small:
-            return Verdict("reading-dependent",
-                           f"Reproduces under the reading '{label}' ({self._fmt(best.value)}), not under the "
-                           f"printed data (literal: {self._fmt(self.literal.value)}). {self.summary()}.", reading)
-        if self.hits:
-            return Verdict(miss, f"The literal reading gives {self._fmt(self.literal.value)}. {self.summary()}: "
-                                 f"so many hits are what chance gives, so they are not evidence.", reading)
-        gap = f", {best.distance:.1%} away" if self.numeric and np.isfinite(best.distance) else ""
-        return Verdict(miss, f"The literal reading gives {self._fmt(self.literal.value)}; no reading reproduces "
-                             f"{self.printed}; closest: '{label}' ({self._fmt(best.value)}{gap}). "
-                             f"{self.summary()}.", reading)
+            evidence = f"The literal reading reproduces {self.printed}. {self.summary()}."
+        elif self.hits and self.chance is not None and self.chance < self.chance_threshold:
+            evidence = (f"Reproduces under the reading '{label}' ({self._fmt(best.value)}), not under the "
+                        f"printed data (literal: {self._fmt(self.literal.value)}). {self.summary()}.")
+        elif self.hits:
+            evidence = (f"The literal reading gives {self._fmt(self.literal.value)}. {self.summary()}: "
+                        f"so many hits are what chance gives, so they are not evidence.")
+        else:
+            gap = f", {best.distance:.1%} away" if self.numeric and np.isfinite(best.distance) else ""
+            evidence = (f"The literal reading gives {self._fmt(self.literal.value)}; no reading reproduces "
+                        f"{self.printed}; closest: '{label}' ({self._fmt(best.value)}{gap}). {self.summary()}.")
+        return readings_verdict(numeric=self.numeric, literal_hit=self.literal.hit, hits=len(self.hits),
+                                chance=self.chance, chance_threshold=self.chance_threshold, evidence=evidence,
+                                reading=reading)
 
     def to_text(self, top: int = 6) -> str:
         """A compact table: the literal reading, then the closest ``top`` readings."""
@@ -224,6 +230,43 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     return str(value) if value is not None else None
+
+
+DISTINCT_RTOL = 1e-9
+"""Two values of readings closer than this (relative) count as one (:func:`distinct_values`)."""
+
+
+def distinct_values(values: Sequence[float], rtol: float = DISTINCT_RTOL) -> list[float]:
+    """The distinct values among ``values``, to the relative tolerance ``rtol``: one per cluster.
+
+    Sorted values are chained into one cluster while each is within
+    ``rtol * max(|a|, |b|)`` of the previous one; each cluster is represented by
+    its smallest member. Two evaluations of one formula that differ in their
+    last bits (another CPU's BLAS kernel, another evaluation order) thus count
+    once, and the count does not depend on rounding (a fixed number of
+    significant digits would: two values on either side of a rounding boundary
+    count twice). Non-finite values count once each kind.
+
+    Examples
+    --------
+    >>> distinct_values([0.1 + 0.2, 0.3, 0.31, float("inf")])
+    [0.3, 0.31, inf]
+    >>> len(distinct_values([1.0, 1.0 + 5e-10, 1.0 + 1e-9, 1.0 + 1.5e-9]))   # a chain is one cluster
+    1
+    """
+    if not rtol >= 0:
+        raise ValueError(f"rtol must be >= 0, got {rtol!r}")
+    vals = sorted(float(v) for v in values)
+    finite = [v for v in vals if math.isfinite(v)]
+    out: list[float] = []
+    for v in finite:
+        if not out or v - prev > rtol * max(abs(v), abs(prev)):
+            out.append(v)
+        prev = v
+    out += sorted({v for v in vals if not math.isfinite(v) and not math.isnan(v)})
+    if any(math.isnan(v) for v in vals):
+        out.append(float("nan"))
+    return out
 
 
 def _chance_numeric(values: list[float], printed: Printed) -> float:
@@ -252,8 +295,11 @@ def explore_readings(
     Parameters
     ----------
     evaluate : callable
-        Returns the claim's value under one reading. An exception is recorded as
-        a failed reading (counted, not dropped).
+        Returns the claim's value under one reading. An exception of
+        :data:`etmpc.errors.RUN_FAILURES` (a solver failure, a value a step
+        refuses, a non-finite value) is recorded as a failed reading (counted,
+        not dropped); a programming error (``TypeError``, ``NameError``, ...)
+        is raised.
     axes : sequence of Axis
         The first option of every axis is the literal reading.
     printed : Printed, float or str
@@ -311,13 +357,15 @@ def explore_readings(
             if numeric and not np.isfinite(float(value)):
                 raise FloatingPointError(f"non-finite value {value!r}")
             readings.append(Reading(choice, value, bool(matches(value)), float(distance(value))))
-        except Exception as exc:  # noqa: BLE001 - a failed reading is reported, not dropped
+        except RUN_FAILURES as exc:   # a failed reading is reported, not dropped; a bug is raised
+            if not is_run_failure(exc):
+                raise
             readings.append(Reading(choice, None, False, float("inf"), f"{type(exc).__name__}: {exc}"))
     values = [r.value for r in readings if not r.error]
     if not values:
         raise RuntimeError(f"every reading failed (a bug in evaluate?); the first: {readings[0].error}")
     if numeric:
-        distinct = sorted({float(f"{float(v):.10g}") for v in values})
+        distinct = distinct_values(values)
         chance = _chance_numeric(distinct, printed)
     else:
         distinct = {repr(v) for v in values}

@@ -14,11 +14,15 @@ over its seeds and :func:`sweep_failure_text` lists the failed runs. It is
 * **Seeds.** Every grid point gets the same seeds (common random numbers: two
   values of ``sigma`` are compared on the same disturbance draws); ``run``
   seeds its own generator from ``seed``, so a run is reproducible alone.
-* **Failures counted and shown, never dropped.** A run that raises (a solver
-  failure, a state leaving the constraint set that the run reports by
-  raising, ...) or that ``failed_if`` flags keeps its row: ``failure`` says
-  why (``"SolveError (infeasible)"``), and it is left out of the statistics of
-  :func:`summarise_sweep`, which counts it.
+* **Failures counted and shown, never dropped.** A run that raises one of
+  :data:`etmpc.errors.RUN_FAILURES` (a solver failure, a state leaving the
+  constraint set that the run reports by raising, ...), returns a NaN metric,
+  takes longer than ``timeout``, dies with its worker, or that ``failed_if``
+  flags keeps its row: ``failure`` says why (``"SolveError (infeasible):
+  <first line of the message>"``, ``"nan metric 'cost'"``), and it is left out
+  of the statistics of :func:`summarise_sweep`, which counts it. A
+  programming error in ``run`` (``TypeError``, ``NameError``, ...) stops the
+  sweep.
 * **Progress.** A tqdm bar in interactive use (``progress=None`` shows it only
   when standard error is a terminal; ``progress=True`` forces it, e.g. in
   Jupyter; the environment variable ``ETMPC_PROGRESS=0``/``1`` overrides).
@@ -42,8 +46,8 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .._validation import check_callable, check_choice, positive_int
-from .seeds import SeedRun, _one, _run_jobs, _seed_list, _show_progress
+from .._validation import check_callable, check_choice, positive_int, positive_scalar
+from .seeds import SeedRun, _one, _run_jobs, _seed_list, _show_progress, short_message
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -172,7 +176,7 @@ def _run_dask(client: Client, run: Callable, points: Sequence[Mapping[str, Any]]
             done = distributed.as_completed(futures, loop=client.loop)
             for _ in tqdm(done, total=len(futures), desc="sweep"):
                 pass
-        return list(client.gather(futures))
+        return [_dask_run(fut, seed) for fut, (_, seed) in zip(futures, jobs)]
     except BaseException:
         client.cancel(futures)  # an interrupted sweep leaves no work behind on the cluster
         raise
@@ -180,12 +184,28 @@ def _run_dask(client: Client, run: Callable, points: Sequence[Mapping[str, Any]]
         client.cancel([payload])
 
 
+def _dask_run(future: Any, seed: int) -> SeedRun:
+    """A dask future's SeedRun, waiting for it. A task lost with its worker (``KilledWorker``, a cancelled
+    or "already forgotten" future) is a failure of that run only; a programming error of ``run`` is raised."""
+    from concurrent.futures import CancelledError
+
+    try:
+        return future.result()
+    except CancelledError as exc:
+        why = f"{type(exc).__name__}: {short_message(exc)}"
+    except Exception as exc:
+        if type(exc).__name__ != "KilledWorker":
+            raise
+        why = f"{type(exc).__name__}: {short_message(exc)}"
+    return SeedRun(seed, {}, f"worker crashed: {why}", "worker crashed")
+
+
 def run_sweep(run: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence[Any]],
               seeds: int | Sequence[int] = 20, *, first_seed: int = 0,
               backend: str | None = None, address: str | None = None, client: Client | None = None,
               n_jobs: int | None = None,
               failed_if: Callable[[Mapping[str, Any]], str | None] | None = None,
-              progress: bool | None = None) -> pd.DataFrame:
+              progress: bool | None = None, timeout: float | None = None) -> pd.DataFrame:
     """Run ``run(**params, seed=seed)`` over a grid and seeds; one row per run.
 
     Parameters
@@ -213,6 +233,14 @@ def run_sweep(run: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence
     address : str, optional
         A dask scheduler's address (``"tcp://host:8786"``): a
         :class:`distributed.Client` is connected for the sweep and closed after.
+        **It trusts that cluster completely** (so does ``client``): ``run``, the
+        grid and every result travel as pickles (cloudpickle), the scheduler and
+        its workers run whatever code they are sent, and this process unpickles
+        whatever they send back, which can run code here. Connect only to a
+        scheduler you control, on a network others cannot reach or over TLS
+        (``tls://`` with a :class:`distributed.security.Security`); never to an
+        address taken from an untrusted notebook, configuration file or
+        environment variable.
     client : distributed.Client, optional
         A client of your own (e.g. of a :class:`distributed.LocalCluster`);
         left open. Not together with ``address``.
@@ -225,6 +253,12 @@ def run_sweep(run: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence
         gets the reason.
     progress : bool, optional
         See the module docstring.
+    timeout : float, optional
+        Seconds a run may take (``None``: no limit); a run that takes longer is
+        stopped and its row gets ``"timeout: no result within <timeout> s"``.
+        The runs then go to worker processes (also with ``backend="serial"``:
+        a hung run can only be stopped by ending its process). Not with the
+        dask backend (a dask task cannot be stopped from outside).
 
     Returns
     -------
@@ -232,8 +266,9 @@ def run_sweep(run: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence
         One row per (grid point, seed), grid point major, seed minor: the
         parameter columns, ``seed``, the metrics (in the order they first
         appear; NaN in the row of a run that raised) and ``failure`` (``""``,
-        or why the run failed: the exception's class and ``status``, or the
-        ``failed_if`` reason).
+        or why the run failed: the exception's class, ``status`` and the
+        first line of its message, ``"nan metric '<name>'"``, a timeout, a
+        crashed worker, or the ``failed_if`` reason).
 
     Raises
     ------
@@ -244,9 +279,13 @@ def run_sweep(run: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence
     ValueError
         An empty or repeated grid value, a parameter named ``seed`` or
         ``failure``, bad seeds, an unknown backend, ``address`` with
-        ``client``, a backend contradicting them or ``n_jobs``, a metric named
-        like a column. An exception raised by ``failed_if``, or a worker that
-        dies, stops the sweep (it is not a failure of the run).
+        ``client``, a backend contradicting them or ``n_jobs``, a ``timeout``
+        with dask, a metric named like a column.
+    Exception
+        An exception raised by ``failed_if``, or by ``run`` outside
+        :data:`etmpc.errors.RUN_FAILURES` (a programming error), stops the
+        sweep. A worker that dies costs only the runs it kills (their rows
+        say ``"worker crashed: ..."``).
 
     Notes
     -----
@@ -294,6 +333,11 @@ def run_sweep(run: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence
     names = list(values)
     _check_signature(run, names)
     show = _show_progress(progress)
+    if timeout is not None:
+        timeout = positive_scalar("timeout", timeout)
+        if backend == "dask":
+            raise ValueError("timeout is for the serial and joblib backends: a dask task cannot be stopped "
+                             "from outside; drop timeout, or bound the run inside run itself")
 
     points = [dict(zip(names, combo)) for combo in itertools.product(*values.values())]
     jobs = [(i, s) for i in range(len(points)) for s in seed_list]
@@ -316,7 +360,7 @@ def run_sweep(run: Callable[..., Mapping[str, Any]], grid: Mapping[str, Sequence
     else:
         workers = 1 if backend == "serial" else ((os.cpu_count() or 1) if n_jobs is None else n_jobs)
         runs = _run_jobs([(_Point(run, points[i]), s) for i, s in jobs], failed_if, n_jobs=workers,
-                         show=show, desc="sweep")
+                         show=show, desc="sweep", timeout=timeout)
     return _table(names, [points[i] for i, _ in jobs], runs)
 
 
@@ -422,7 +466,7 @@ def sweep_failure_text(df: pd.DataFrame) -> str:
     --------
     >>> df = run_sweep(lambda a, seed: {"y": 1 / (a - seed)}, {"a": [0, 1]}, seeds=2, backend="serial")
     >>> sweep_failure_text(df)
-    '2 of 4 runs failed: ZeroDivisionError (a=0, seed 0; a=1, seed 1)'
+    '2 of 4 runs failed: ZeroDivisionError: division by zero (a=0, seed 0; a=1, seed 1)'
     """
     names, _ = _layout(df)
     failed = df[df["failure"] != ""]

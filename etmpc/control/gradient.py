@@ -37,7 +37,10 @@ Singular control: when ``nabla_u phi_M`` loses rank (its smallest singular
 value relative to the largest below ``singular_tol``) the step is not taken:
 ``on_singular="raise"`` (default) raises :class:`~etmpc.errors.SolveError`
 with status ``"singular_control"``; ``"record"`` keeps the vector, records the
-event in ``GradientMPC.events`` and marks the plan's status.
+event in ``GradientMPC.events`` and marks the plan's status. A non-finite end
+point or Jacobian (the model overflowing along the inputs) raises
+:class:`~etmpc.errors.SolveError` with status ``"non_finite"``; inside
+:func:`etmpc.simulate.simulate` it carries the partial result.
 """
 
 from __future__ import annotations
@@ -328,6 +331,10 @@ class GradientMPC:
         U = self._u.copy()
         phi, J = self._phi(x, U)
         phi, J = np.asarray(phi, float).reshape(-1), np.asarray(J, float)
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(J))):   # else the SVD raises LinAlgError
+            raise SolveError(f"gradient NMPC: the predicted end point phi_M or its Jacobian is not finite at "
+                             f"x = {np.round(x, 6).tolist()}, k = {k} (the model overflows along u_(k,M))",
+                             x=x, k=k, status="non_finite")
         e0 = phi - x_star
         svals = np.linalg.svd(J, compute_uv=False)
         s_max = float(svals[0]) if svals.size else 0.0

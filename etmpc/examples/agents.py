@@ -19,6 +19,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..control import NMPCSettings
+from ..errors import RUN_FAILURES, is_run_failure
 from ..control.distributed import CooperativeNMPC, neighbour_broadcast
 from ..simulate.agents import CooperatingAgent, MultiAgentResult, simulate_agents
 from ..theory.ch08 import coupling_lipschitz, deviation_bound, lemma11_prediction, next_interval, trigger_margins
@@ -475,7 +476,9 @@ def reading_metrics(overrides: tuple) -> dict:
     try:
         ex = make_agents(**dict(overrides))
         return ex.metrics(ex.run("self-triggered"))
-    except Exception as exc:  # noqa: BLE001 - a failed reading is reported, not dropped
+    except RUN_FAILURES as exc:   # a failed reading is reported, not dropped; a bug is raised
+        if not is_run_failure(exc):
+            raise
         return {"error": f"{type(exc).__name__}: {exc}"}
 
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from ..control import NMPCSettings
 from ..control.cooperative_ch04 import HeldNeighbourNMPC
+from ..errors import RUN_FAILURES, is_run_failure
 from ..simulate.agents import CooperatingAgent, MultiAgentResult, simulate_agents
 from ..theory.ch04 import coupling_lipschitz_w, coupling_lipschitz_x, decrease_bound, delay_gamma
 from ..triggering import PeriodicTrigger
@@ -537,7 +538,9 @@ def reading_metrics(overrides: tuple) -> dict:
             last = max(last, 0 if away.size == 0 else int(away[-1]) + 1)
         out["settled"] = last
         return out
-    except Exception as exc:  # noqa: BLE001 - a failed reading is reported, not dropped
+    except RUN_FAILURES as exc:   # a failed reading is reported, not dropped; a bug is raised
+        if not is_run_failure(exc):
+            raise
         return {"error": f"{type(exc).__name__}: {exc}"}
 
 

@@ -28,6 +28,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from ..errors import RUN_FAILURES, is_run_failure
 from ._common import Case
 from .design import event_and_periodic
 
@@ -155,7 +156,9 @@ def _summary(name: str, overrides: tuple, config: tuple, seed: int | None, steps
                    seed=seed, **extra)
         return RunSummary(r.steps, int(r.n_evaluations), tuple(int(k) for k in r.trigger_instants),
                           tuple(float(d) for d in ex.distance(r)), float(ex.constraint_margin(r)))
-    except Exception as exc:  # noqa: BLE001 - a failed reading is reported, not dropped
+    except RUN_FAILURES as exc:   # a failed reading is reported, not dropped; a bug is raised
+        if not is_run_failure(exc):
+            raise
         return f"{type(exc).__name__}: {exc}"
 
 

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .files import _atomic_write, _dumps, _thesis_json, find_ledger_dir, load_thesis_entries
+from .files import _atomic_write, _dumps, _id_problem, _thesis_json, find_ledger_dir, load_thesis_entries
 from .verdicts import STATUSES, Printed, Verdict, compare_number, not_given
 
 __all__ = ["Ledger", "LedgerEntry"]
@@ -39,6 +39,9 @@ class LedgerEntry:
     reading : dict or None
         The best reading and the chance estimate, for entries explored with
         :func:`etmpc.analysis.explore_readings`.
+    check : dict or None
+        What was checked (:attr:`Verdict.check`), written to ``chNN.json`` so that
+        :func:`~etmpc.ledger.validate_ledger` computes the status again.
     """
 
     id: str
@@ -50,6 +53,7 @@ class LedgerEntry:
     status: str
     note: str
     reading: dict | None = field(default=None)
+    check: dict | None = field(default=None, repr=False)
 
 
 class Ledger:
@@ -81,7 +85,8 @@ class Ledger:
         try:
             return self._thesis[id]["thesis"]
         except KeyError:
-            raise KeyError(f"{id!r} is not a chapter-{self.chapter} entry of thesis/ch{self.chapter:02d}.yaml") from None
+            raise KeyError(f"{id!r} is not a chapter-{self.chapter} entry of "
+                           f"thesis/ch{self.chapter:02d}.yaml") from None
 
     def record(
         self,
@@ -117,10 +122,9 @@ class Ledger:
             ``reproduced``.
         replace : bool
             Recording an id twice raises unless ``replace=True``.
-        status : str, optional
-            Transitional: a typed status, accepted only until every notebook
-            passes a computed ``verdict``; it is turned into ``Verdict(status)``.
-            Do not use it in new code.
+        status : None
+            Refused: a status is computed from a ``verdict``, never typed (kept in
+            the signature so that an old call fails with this explanation).
 
         Returns
         -------
@@ -128,12 +132,15 @@ class Ledger:
         """
         if not isinstance(id, str) or not id.startswith(f"ch{self.chapter:02d}."):
             raise ValueError(f"id {id!r} must start with 'ch{self.chapter:02d}.'")
+        problem = _id_problem(id, self.chapter)
+        if problem:
+            raise ValueError(problem)
         if id in self._entries and not replace:
             raise ValueError(f"{id!r} is already recorded; pass replace=True to overwrite it")
         if status is not None:
-            if verdict is not None:
-                raise ValueError(f"{id!r}: pass a verdict or a status, not both")
-            verdict = Verdict(status)
+            raise TypeError(f"{id!r}: status= is not accepted; a status is computed from the check that was made: "
+                            "pass verdict=compare_number(...), claim(...), conditional(...), exact(...) or "
+                            "not_given(...)")
         if verdict is not None and not isinstance(verdict, Verdict):
             raise TypeError(f"verdict must be a Verdict (etmpc.ledger.compare_number, claim, ...), "
                             f"got {type(verdict).__name__}")
@@ -164,7 +171,7 @@ class Ledger:
         if verdict.status != "reproduced" and not text:
             raise ValueError(f"{id!r}: status {verdict.status!r} needs a note saying what was checked")
         entry = LedgerEntry(id, self.chapter, claim, source, _thesis_json(thesis), ours, verdict.status, text,
-                            verdict.reading)
+                            verdict.reading, verdict.check)
         self._entries[id] = entry
         return entry
 
@@ -203,8 +210,9 @@ class Ledger:
 
 def _row(entry: LedgerEntry) -> dict:
     row = asdict(entry)
-    if row["reading"] is None:
-        del row["reading"]
+    for key in ("reading", "check"):
+        if row[key] is None:
+            del row[key]
     return row
 
 

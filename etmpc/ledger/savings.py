@@ -8,7 +8,7 @@ where agents talk, the closed-loop cost ratio against the baseline, and the
 failures. Every quantity over seeds is kept as ``[median, min, max]``. The
 book's savings page renders all files (``book/_ext/savings_table.py``).
 
->>> s = Savings(9, "/tmp")                                    # doctest: +SKIP
+>>> s = Savings(9, results_dir="/tmp/my_results")            # doctest: +SKIP
 >>> s.add("example", "event-triggered", steps=100, solves=[30, 34], cost_ratio=[1.01, 1.02],
 ...       baseline_solves=[100, 100])                          # doctest: +SKIP
 >>> s.write()                                                 # doctest: +SKIP
@@ -17,6 +17,7 @@ book's savings page renders all files (``book/_ext/savings_table.py``).
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 from dataclasses import asdict, dataclass
@@ -25,7 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .files import _atomic_write, find_ledger_dir
+from .files import _atomic_write, find_ledger_dir, thesis_files
 
 __all__ = ["SAVINGS_KEYS", "Savings", "SavingsPoint", "SavingsRow", "load_savings", "results_dir", "savings_points",
            "validate_savings"]
@@ -35,8 +36,31 @@ SAVINGS_KEYS = ("chapter", "example", "scheme", "baseline", "seeds", "steps", "s
 
 
 def results_dir(ledger_dir: str | os.PathLike[str] | None = None) -> Path:
-    """``book/results``: beside the ledger folder (``book/ledger``)."""
-    folder = Path(ledger_dir) if ledger_dir is not None else find_ledger_dir()
+    """``book/results``: beside the ledger folder (``book/ledger``).
+
+    Parameters
+    ----------
+    ledger_dir : path-like, optional
+        A ledger folder, holding ``thesis/chNN.yaml``; found with
+        :func:`find_ledger_dir` (inside the repository) by default.
+
+    Raises
+    ------
+    ValueError
+        If ``ledger_dir`` is not a ledger folder: its sibling ``results`` would be
+        a folder nobody named (``"/tmp"`` would give ``/results``).
+    FileNotFoundError
+        If no ledger folder is found (``ledger_dir`` not given).
+    """
+    if ledger_dir is None:
+        folder = find_ledger_dir()
+    else:
+        folder = Path(ledger_dir).resolve()
+        if not thesis_files(folder) or folder.parent == folder:
+            raise ValueError(
+                f"ledger_dir={str(ledger_dir)!r} is not a ledger folder (it holds no thesis/chNN.yaml), so the "
+                f"results folder beside it ({folder.parent / 'results'}) is not one you named; pass the book's "
+                "ledger folder (book/ledger), or results_dir= for the folder the file goes to")
     return folder.parent / "results"
 
 
@@ -104,20 +128,35 @@ class Savings:
     ----------
     chapter : int
     ledger_dir : path-like, optional
-        The ledger folder (``book/ledger``); the file goes to ``../results``.
+        The ledger folder (``book/ledger``, holding ``thesis/chNN.yaml``); the file
+        goes to ``../results`` (:func:`results_dir`). Found inside the repository by
+        default.
+    results_dir : path-like, optional
+        The folder the file goes to, instead (created by :meth:`write` if needed).
+        Not together with ``ledger_dir``.
+
+    Nothing is written outside the repository or a folder the caller named: a
+    ``ledger_dir`` that is not a ledger folder raises (:func:`results_dir`) when the
+    path is first needed, so rows can still be collected with any ``ledger_dir``.
     """
 
-    def __init__(self, chapter: int, ledger_dir: str | os.PathLike[str] | None = None) -> None:
+    def __init__(self, chapter: int, ledger_dir: str | os.PathLike[str] | None = None, *,
+                 results_dir: str | os.PathLike[str] | None = None) -> None:
         if isinstance(chapter, bool) or not isinstance(chapter, int) or chapter < 1:
             raise ValueError(f"chapter must be a positive int, got {chapter!r}")
+        if ledger_dir is not None and results_dir is not None:
+            raise ValueError("pass ledger_dir (the file goes beside it, to ../results) or results_dir, not both")
         self.chapter = chapter
         self._ledger_dir = ledger_dir
+        self._results_dir = results_dir
         self._rows: dict[tuple[str, str], SavingsRow] = {}
 
     @property
     def dir(self) -> Path:
-        """``book/results``, looked up when first needed (:meth:`write`), not at construction:
-        rows can be collected and summarised outside the repository."""
+        """``book/results`` (or ``results_dir``), looked up when first needed (:meth:`write`), not at
+        construction: rows can be collected and summarised outside the repository."""
+        if self._results_dir is not None:
+            return Path(self._results_dir)
         return results_dir(self._ledger_dir)
 
     @property
@@ -185,12 +224,16 @@ def load_savings(folder: str | os.PathLike[str]) -> list[SavingsRow]:
 
 
 def validate_savings(folder: str | os.PathLike[str]) -> tuple[list[SavingsRow], list[str]]:
-    """Read and check ``folder/chNN.json``: keys, chapter matching the file, spreads ``[median, min, max]``."""
+    """Read and check ``folder/chNN.json``: keys and their types, chapter matching the file, spreads
+    ``[median, min, max]`` of finite numbers, a positive baseline. Each problem names the file and the row."""
     folder = Path(folder)
     rows: list[SavingsRow] = []
     problems: list[str] = []
     for path in sorted(folder.glob("ch*.json")):
         m = re.fullmatch(r"ch(\d+)\.json", path.name)
+        if m is None:
+            problems.append(f"{path.name}: savings files are named chNN.json (a chapter number)")
+            continue
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
@@ -205,16 +248,38 @@ def validate_savings(folder: str | os.PathLike[str]) -> tuple[list[SavingsRow], 
             if not isinstance(d, dict) or set(d) != set(SAVINGS_KEYS):
                 problems.append(f"{where}: keys must be {sorted(SAVINGS_KEYS)}")
                 continue
-            if m is None or d["chapter"] != int(m.group(1)):
-                problems.append(f"{where}: chapter {d['chapter']!r} does not match the file")
-            for key in ("solves", "baseline_solves", "cost_ratio", "cpu_time", "messages", "baseline_messages"):
-                v = d[key]
-                if v is None and key in ("cpu_time", "messages", "baseline_messages"):
-                    continue
-                if not (isinstance(v, list) and len(v) == 3 and v[1] <= v[0] <= v[2]):
-                    problems.append(f"{where}: {key} must be [median, min, max], got {v!r}")
-            rows.append(SavingsRow(**d))
+            row_problems = _savings_row_problems(d, int(m.group(1)))
+            problems.extend(f"{where}: {p}" for p in row_problems)
+            if not row_problems:
+                rows.append(SavingsRow(**d))
     return rows, problems
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _savings_row_problems(d: dict, chapter: int) -> list[str]:
+    out = []
+    if not _is_int(d["chapter"]) or d["chapter"] != chapter:
+        out.append(f"chapter {d['chapter']!r} does not match the file")
+    for key in ("example", "scheme", "baseline", "note"):
+        if not isinstance(d[key], str):
+            out.append(f"{key} must be a string, got {d[key]!r}")
+    for key, least in (("seeds", 1), ("steps", 1), ("failures", 0)):
+        if not _is_int(d[key]) or d[key] < least:
+            out.append(f"{key} must be an int of at least {least}, got {d[key]!r}")
+    for key in ("solves", "baseline_solves", "cost_ratio", "cpu_time", "messages", "baseline_messages"):
+        v = d[key]
+        if v is None and key in ("cpu_time", "messages", "baseline_messages"):
+            continue
+        numbers = isinstance(v, list) and len(v) == 3 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+        if not (numbers and v[1] <= v[0] <= v[2]):
+            out.append(f"{key} must be [median, min, max] of finite numbers, got {v!r}")
+    if not out and d["baseline_solves"][0] <= 0:
+        out.append(f"baseline_solves must be positive (the saving divides by it), got {d['baseline_solves']!r}")
+    return out
 
 
 @dataclass(frozen=True)

@@ -2,21 +2,22 @@
 
 :class:`Printed` keeps a thesis number as printed (``0.2930`` keeps four
 decimals); :class:`Verdict` is the outcome of a check; :func:`compare_number`,
-:func:`claim`, :func:`conditional`, :func:`exact` and :func:`not_given` build
-one from what was checked.
+:func:`claim`, :func:`conditional`, :func:`exact`, :func:`not_given` and
+:func:`readings_verdict` build one from what was checked (the only way to get one),
+and :func:`status_of` computes a status again from the recorded check.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["STATUSES", "STATUS_MEANINGS", "Printed", "Verdict", "claim", "compare_number", "conditional", "exact",
-           "not_given"]
+__all__ = ["CHECK_KINDS", "STATUSES", "STATUS_MEANINGS", "Printed", "Verdict", "claim", "compare_number",
+           "conditional", "exact", "not_given", "readings_verdict", "status_of"]
 
 STATUS_MEANINGS = {
     "reproduced": "our value agrees with the printed one at its printed precision (or the stated tolerance)",
@@ -71,28 +72,166 @@ class Printed(float):
         return f"Printed({self.text!r})"
 
 
+_BUILDER = object()
+"""Module-private token: only the builders below construct a :class:`Verdict`."""
+
+CHECK_KINDS = ("number", "claim", "exact", "conditional", "not-given", "readings")
+"""The kinds of check a :class:`Verdict` records (``Verdict.check["kind"]``)."""
+
+
 @dataclass(frozen=True)
 class Verdict:
     """The outcome of a check, from which the status of an entry follows.
 
+    Not built by hand: ``Verdict("reproduced")`` raises. Use the builder of the
+    check that was made (:func:`compare_number`, :func:`claim`, :func:`conditional`,
+    :func:`exact`, :func:`not_given`, :func:`readings_verdict`); the status is
+    computed from the recorded :attr:`check` (:func:`status_of`), and
+    :func:`~etmpc.ledger.validate_ledger` computes it again from the ``check``
+    stored in ``chNN.json``.
+
     Attributes
     ----------
     status : str
-        One of :data:`STATUSES`.
+        One of :data:`STATUSES`, ``status_of(check)``.
     evidence : str
         What was checked, with the computed numbers (goes into the note).
     reading : dict or None
         For ``reading-dependent`` and readings-explored entries: the best
         reading, its value, hits, tries and the chance estimate.
+    check : dict
+        What was checked, enough to compute the status again: ``{"kind": ...}``
+        and the inputs of the decision (see :func:`status_of`).
+
+    Examples
+    --------
+    >>> claim(True, "held in 20 runs").check
+    {'kind': 'claim', 'holds': True}
+    >>> Verdict("reproduced")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    TypeError: a Verdict is computed from a check, not typed: use compare_number, claim, ...
     """
 
     status: str
     evidence: str = ""
     reading: dict | None = None
+    check: dict | None = None
+    _token: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        if self._token is not _BUILDER:
+            raise TypeError("a Verdict is computed from a check, not typed: use compare_number, claim, conditional, "
+                            "exact, not_given or readings_verdict (etmpc.ledger)")
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+        derived = status_of(self.check)
+        if derived != self.status:
+            raise ValueError(f"status {self.status!r} does not follow from the check {self.check!r} "
+                             f"(it gives {derived!r})")
+
+
+def _verdict(check: dict, evidence: str, reading: dict | None = None) -> Verdict:
+    """The one constructor of :class:`Verdict`: the status is computed from ``check``."""
+    return Verdict(status_of(check), evidence, reading, dict(check), _token=_BUILDER)
+
+
+def _number_ok(printed: Printed, x: float, rtol: float | None, atol: float | None) -> bool:
+    """Whether ``x`` reproduces ``printed``: in its rounding window, or within ``atol + rtol |printed|``."""
+    if rtol is None and atol is None:
+        lo, hi = printed.window()
+        return lo <= x <= hi + 1e-15 * max(1.0, abs(hi))
+    return abs(x - float(printed)) <= (atol or 0.0) + (rtol or 0.0) * abs(float(printed))
+
+
+def _flag(check: dict, key: str, *, optional: bool = False) -> bool | None:
+    value = check.get(key)
+    if optional and value is None:
+        return None
+    if not isinstance(value, bool):
+        raise ValueError(f"check {check.get('kind')!r}: {key} must be true or false, got {value!r}")
+    return value
+
+
+def _finite(check: dict, key: str, *, optional: bool = False) -> float | None:
+    value = check.get(key)
+    if optional and value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"check {check.get('kind')!r}: {key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def status_of(check: Any) -> str:
+    """The status that a recorded check gives (the rule of its builder).
+
+    ``check["kind"]`` is one of :data:`CHECK_KINDS`:
+
+    * ``number`` (:func:`compare_number`): ``printed`` (text), ``value``, ``rtol``, ``atol``;
+    * ``claim`` (:func:`claim`) and ``exact`` (:func:`exact`): ``holds``;
+    * ``conditional`` (:func:`conditional`): ``hypothesis_met``, ``conclusion_holds``, ``exact``;
+    * ``not-given`` (:func:`not_given`);
+    * ``readings`` (:func:`readings_verdict`): ``numeric``, ``literal_hit``, ``hits``, ``chance``,
+      ``chance_threshold``.
+
+    Raises
+    ------
+    ValueError
+        For a check that is not a mapping, of an unknown kind, or with a missing or mistyped input.
+
+    Examples
+    --------
+    >>> status_of({"kind": "number", "printed": "0.2930", "value": 0.2934, "rtol": None, "atol": None})
+    'differs'
+    >>> status_of({"kind": "conditional", "hypothesis_met": False, "conclusion_holds": None, "exact": False})
+    'hypothesis-not-met'
+    """
+    if not isinstance(check, dict) or check.get("kind") not in CHECK_KINDS:
+        kind = check.get("kind") if isinstance(check, dict) else check
+        raise ValueError(f"check must be a mapping with kind one of {CHECK_KINDS}, got {kind!r}")
+    kind = check["kind"]
+    if kind == "number":
+        printed = check.get("printed")
+        if not isinstance(printed, str):
+            raise ValueError(f"check 'number': printed must be the printed text, got {printed!r}")
+        ok = _number_ok(Printed(printed), _finite(check, "value"), _finite(check, "rtol", optional=True),
+                        _finite(check, "atol", optional=True))
+        return "reproduced" if ok else "differs"
+    if kind == "claim":
+        return "qualitative-match" if _flag(check, "holds") else "qualitative-mismatch"
+    if kind == "exact":
+        return "reproduced" if _flag(check, "holds") else "differs"
+    if kind == "conditional":
+        exact_ = _flag(check, "exact")
+        if not _flag(check, "hypothesis_met"):
+            return "hypothesis-not-met"
+        holds = _flag(check, "conclusion_holds", optional=True)
+        if holds is None:
+            raise ValueError("check 'conditional': conclusion_holds must be true or false when the hypothesis is met")
+        if exact_:
+            return "reproduced" if holds else "differs"
+        return "qualitative-match" if holds else "qualitative-mismatch"
+    if kind == "not-given":
+        return "not-given-in-thesis"
+    return _readings_status(check)
+
+
+def _readings_status(check: dict) -> str:
+    numeric = _flag(check, "numeric")
+    hits = check.get("hits")
+    if isinstance(hits, bool) or not isinstance(hits, int) or hits < 0:
+        raise ValueError(f"check 'readings': hits must be a nonnegative int, got {hits!r}")
+    literal = _flag(check, "literal_hit")
+    if literal and hits < 1:
+        raise ValueError("check 'readings': a literal hit is a hit, so hits must be at least 1")
+    chance = _finite(check, "chance", optional=True)
+    threshold = _finite(check, "chance_threshold")
+    match, miss = ("reproduced", "differs") if numeric else ("qualitative-match", "qualitative-mismatch")
+    if literal:
+        return match
+    if hits and chance is not None and chance < threshold:
+        return "reading-dependent"
+    return miss
 
 
 def compare_number(thesis: Any, ours: float, *, rtol: float | None = None, atol: float | None = None) -> Verdict:
@@ -113,24 +252,31 @@ def compare_number(thesis: Any, ours: float, *, rtol: float | None = None, atol:
     x = float(ours)
     if not math.isfinite(x):
         raise ValueError(f"ours must be finite, got {ours!r}")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if tol is not None and not (math.isfinite(float(tol)) and float(tol) >= 0):
+            raise ValueError(f"{name} must be a finite nonnegative number or None, got {tol!r}")
+    rtol = None if rtol is None else float(rtol)
+    atol = None if atol is None else float(atol)
     if rtol is None and atol is None:
         lo, hi = p.window()
-        ok = lo <= x <= hi + 1e-15 * max(1.0, abs(hi))
         how = f"printed {p.text} covers [{lo:.{p.decimals + 1}f}, {hi:.{p.decimals + 1}f}]"
     else:
         tol = (atol or 0.0) + (rtol or 0.0) * abs(float(p))
-        ok = abs(x - float(p)) <= tol
         how = f"tolerance {tol:.3g}"
     rel = abs(x - float(p)) / abs(float(p)) if float(p) != 0 else float("inf")
     evidence = f"ours {x:.6g} vs printed {p.text} ({how}; relative difference {rel:.2%})"
-    return Verdict("reproduced" if ok else "differs", evidence)
+    return _verdict({"kind": "number", "printed": p.text, "value": x, "rtol": rtol, "atol": atol}, evidence)
+
+
+def _bool(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be a bool, got {type(value).__name__}")
+    return bool(value)
 
 
 def claim(holds: bool, evidence: str) -> Verdict:
     """A claim without a number: ``qualitative-match`` if it ``holds``, else ``qualitative-mismatch``."""
-    if not isinstance(holds, (bool, np.bool_)):
-        raise TypeError(f"holds must be a bool, got {type(holds).__name__}")
-    return Verdict("qualitative-match" if bool(holds) else "qualitative-mismatch", evidence)
+    return _verdict({"kind": "claim", "holds": _bool("holds", holds)}, evidence)
 
 
 def conditional(hypothesis_met: bool, conclusion_holds: bool | None, evidence: str, *,
@@ -142,20 +288,44 @@ def conditional(hypothesis_met: bool, conclusion_holds: bool | None, evidence: s
     (``exact=True``, a statement checked exactly) or ``qualitative-match``, and
     the mismatch counterparts.
     """
-    if not bool(hypothesis_met):
-        return Verdict("hypothesis-not-met", evidence)
-    if conclusion_holds is None:
+    met = bool(hypothesis_met)
+    if met and conclusion_holds is None:
         raise ValueError("conclusion_holds must be a bool when the hypothesis is met")
-    if exact:
-        return Verdict("reproduced" if conclusion_holds else "differs", evidence)
-    return claim(bool(conclusion_holds), evidence)
+    holds = None if not met or conclusion_holds is None else bool(conclusion_holds)
+    return _verdict({"kind": "conditional", "hypothesis_met": met, "conclusion_holds": holds,
+                     "exact": bool(exact)}, evidence)
 
 
 def not_given(evidence: str) -> Verdict:
     """A value the thesis uses but does not print."""
-    return Verdict("not-given-in-thesis", evidence)
+    return _verdict({"kind": "not-given"}, evidence)
 
 
 def exact(holds: bool, evidence: str) -> Verdict:
     """A statement checked exactly (a formula, an identity): ``reproduced`` or ``differs``."""
-    return Verdict("reproduced" if bool(holds) else "differs", evidence)
+    return _verdict({"kind": "exact", "holds": bool(holds)}, evidence)
+
+
+def readings_verdict(*, numeric: bool, literal_hit: bool, hits: int, chance: float | None, evidence: str,
+                     reading: dict | None = None, chance_threshold: float = 0.1) -> Verdict:
+    """The verdict of a claim explored under readings (:meth:`etmpc.analysis.ReadingsReport.verdict`).
+
+    ``reproduced``/``qualitative-match`` if the literal reading hits; ``reading-dependent`` if only
+    other readings hit and the chance of so many hits is below ``chance_threshold``; otherwise
+    ``differs``/``qualitative-mismatch`` (numeric claim or not).
+
+    Examples
+    --------
+    >>> readings_verdict(numeric=True, literal_hit=False, hits=2, chance=0.01, evidence="e").status
+    'reading-dependent'
+    >>> readings_verdict(numeric=False, literal_hit=False, hits=2, chance=7.9, evidence="e").status
+    'qualitative-mismatch'
+    """
+    if isinstance(hits, bool) or not isinstance(hits, (int, np.integer)) or hits < 0:
+        raise ValueError(f"hits must be a nonnegative int, got {hits!r}")
+    if chance is not None and not (math.isfinite(float(chance)) and float(chance) >= 0):
+        raise ValueError(f"chance must be a finite nonnegative number or None (unknown), got {chance!r}")
+    check = {"kind": "readings", "numeric": _bool("numeric", numeric), "literal_hit": _bool("literal_hit", literal_hit),
+             "hits": int(hits), "chance": None if chance is None else float(chance),
+             "chance_threshold": float(chance_threshold)}
+    return _verdict(check, evidence, reading)

@@ -41,6 +41,13 @@ from .result import ClosedLoopResult
 __all__ = ["CooperatingAgent", "Delivery", "Message", "MultiAgentResult", "simulate_agents"]
 
 
+def _frozen_copy(value: Any) -> np.ndarray:
+    """A read-only float copy: what a message carries is the sender's, as it was when sent."""
+    arr = np.array(value, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
 @dataclass(frozen=True)
 class Message:
     """One broadcast: the sender's prediction from ``sent_at`` on.
@@ -56,6 +63,11 @@ class Message:
         (``states[0]`` is its measured state when it broadcasts at an update).
     inputs : (L', m_j) ndarray or None
         The sender's planned inputs from ``sent_at`` on (the ``w_u`` of Chapter 8).
+
+    Both arrays are read-only copies made when the message is built: a
+    receiver cannot change the sender's plan through them (nor what other
+    receivers of the same broadcast see); ``np.array(message.states)`` gives
+    a writable copy.
     """
 
     sender: Hashable
@@ -64,12 +76,12 @@ class Message:
     inputs: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        states = np.asarray(self.states, dtype=float)
+        states = _frozen_copy(self.states)
         if states.ndim != 2 or states.shape[0] == 0:
             raise ValueError(f"states must be a non-empty 2-D array (steps x n), got shape {states.shape}")
         object.__setattr__(self, "states", states)
         if self.inputs is not None:
-            object.__setattr__(self, "inputs", np.asarray(self.inputs, dtype=float))
+            object.__setattr__(self, "inputs", _frozen_copy(self.inputs))
 
     def state_at(self, k: int) -> np.ndarray:
         """The sender's predicted state for step ``k >= sent_at`` (the last one held beyond the end)."""

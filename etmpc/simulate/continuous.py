@@ -46,8 +46,11 @@ sample index (its time is ``t[k]``).
 sample interval and held over it, so the ODE stays smooth for the solver's error
 control; the run is reproducible from ``seed``. Failures keep what was computed,
 as in :func:`~etmpc.simulate.simulate`: ``SolveError`` and
-:class:`~etmpc.errors.NonFiniteStateError` (also for a failed integration) carry
-``k``, ``x`` and ``partial``.
+:class:`~etmpc.errors.NonFiniteStateError` (a non-finite state, disturbance or
+value of ``f``, checked inside the right-hand side; a failed integration; more
+than ``max_f_evals`` evaluations of ``f`` in one integration) carry ``k``, ``x``
+and ``partial``; any other exception raised inside the loop is raised again, of
+its own type, with ``partial`` and a note.
 """
 
 from __future__ import annotations
@@ -60,23 +63,33 @@ from scipy.integrate import solve_ivp
 
 from .._validation import as_vector, check_callable, check_choice, positive_int, positive_scalar
 from ..control.base import Controller
-from ..errors import SolveError
+from ..errors import NonFiniteStateError, attach_partial
 from ..triggering.base import TriggerRule
 from .discrete import _Channel, _seeded, checked_state
-from ..errors import NonFiniteStateError
 from .result import ClosedLoopResult
 
 __all__ = ["simulate_continuous"]
 
 _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
+_MAX_BISECTIONS = 2200
+"""More halvings than there are doubles between two ends (a guard: bisection stops at float resolution)."""
+
+
+class _Stop(Exception):
+    """Raised inside the right-hand side to stop :func:`scipy.integrate.solve_ivp` (internal)."""
+
+    def __init__(self, t: float, y: np.ndarray, why: str):
+        super().__init__(why)
+        self.t, self.y, self.why = t, y, why
+
 
 class _SampleAndHold:
     """The loop's state (internal): samples so far, the last update time, the rule's memory."""
 
     def __init__(self, f, channel: _Channel, x0: np.ndarray, T: float, beta: float, disturbance, rng,
-                 event_tol: float, probes: int, ivp: dict):
-        self.f, self.ch, self.T, self.beta = f, channel, T, beta
+                 event_tol: float, probes: int, ivp: dict, max_f_evals: int):
+        self.f, self.ch, self.T, self.beta, self.max_f_evals = f, channel, T, beta, max_f_evals
         self.disturbance, self.rng, self.event_tol, self.probes, self.ivp = disturbance, rng, event_tol, probes, ivp
         self.n = x0.size
         self.t: list[float] = [0.0]
@@ -92,23 +105,35 @@ class _SampleAndHold:
     def run(self) -> ClosedLoopResult:
         event = None
         while self.T - self.t[-1] > 1e-12 * max(1.0, self.T):
-            k, t, x = len(self.W), self.t[-1], self.X[-1]
-            e, threshold, trigger = self.decide(t, x) if event is None else (*event, True)
-            if trigger:
-                try:
-                    self.ch.evaluate(x, k)
-                except SolveError as exc:
-                    exc.partial = self.result()
-                    exc.add_note(f"raised at sample {k} (t = {t:.6g}) of the continuous loop; exc.partial "
-                                 "holds the samples before it")
-                    raise
-                self.t_i = t
-            u = self.ch.log(e, threshold, trigger, x[self.ch.idx])
-            w = np.zeros(self.n) if self.disturbance is None else \
-                checked_state("disturbance", self.disturbance(self.rng, t, x), self.n)
-            self.W.append(w)
-            event = self.advance(t, x, u, w)
+            k, t = len(self.W), self.t[-1]
+            try:
+                event = self.sample(event)
+            except Exception as exc:   # any failure: re-raised as it is, with the samples before it
+                attach_partial(exc, self.partial, f"sample {k} (t = {t:.6g}) of the continuous loop")
+                raise
         return self.result()
+
+    def partial(self) -> ClosedLoopResult:
+        """The samples before a failure: the intervals that were integrated (a ``w`` drawn for the
+        failing interval is dropped; the channel drops its row)."""
+        del self.W[len(self.X) - 1:]
+        return self.result()
+
+    def sample(self, event):
+        """One sample: the rule (or the located event), an update if due, ``w``, and the integration."""
+        k, t, x = len(self.W), self.t[-1], self.X[-1]
+        e, threshold, trigger = self.decide(t, x) if event is None else (*event, True)
+        if trigger:
+            self.ch.evaluate(x, k)
+            self.t_i = t
+        u = self.ch.log(e, threshold, trigger, x[self.ch.idx])
+        w = np.zeros(self.n) if self.disturbance is None else \
+            checked_state("disturbance", self.disturbance(self.rng, t, x), self.n)
+        if not np.all(np.isfinite(w)):
+            raise NonFiniteStateError(f"the disturbance returned a non-finite value at sample {k} (t = {t:.6g}): "
+                                      f"{w}", k=k, x=x, partial=self.result())
+        self.W.append(w)
+        return self.advance(t, x, u, w)
 
     def decide(self, t: float, x: np.ndarray) -> tuple[np.ndarray, float, bool]:
         """At a grid point (or ``t = 0``): forced update, or the rule's committed check."""
@@ -124,26 +149,51 @@ class _SampleAndHold:
         return self.ch.check(copy.deepcopy(self.pre), x, r - x, s - self.t_i)
 
     def integrate(self, x, r, u, w, flow: bool, t0: float, t1: float, dense: bool):
-        n, f = self.n, self.f
+        """``solve_ivp`` of state and reference on ``[t0, t1]``. A non-finite state or value of ``f`` (checked
+        at every evaluation), a failed solver, or more than ``max_f_evals`` evaluations raise
+        ``NonFiniteStateError``."""
+        n, f, evals = self.n, self.f, [0]
 
-        def rhs(_t, y):
+        def rhs(t, y):
+            evals[0] += 1
+            if evals[0] > self.max_f_evals:
+                raise _Stop(t, y, f"more than max_f_evals = {self.max_f_evals} evaluations of f on "
+                                  f"[{t0:.6g}, {t1:.6g}] (a stiff or fast plant: try method='Radau', 'BDF' or "
+                                  "'LSODA', a smaller beta, or a larger max_f_evals)")
+            if not np.all(np.isfinite(y)):
+                raise _Stop(t, y, "the state became non-finite")
             dx = checked_state("f", f(y[:n], u), n) + w
             dr = checked_state("f", f(y[n:], u), n) if flow else np.zeros(n)
-            return np.concatenate([dx, dr])
+            out = np.concatenate([dx, dr])
+            if not np.all(np.isfinite(out)):
+                raise _Stop(t, y, f"f returned a non-finite value at a finite state (f = {out[:n]}, "
+                                  f"reference flow {out[n:]})")
+            return out
 
-        sol = solve_ivp(rhs, (t0, t1), np.concatenate([x, r]), dense_output=dense, **self.ivp)
+        try:
+            sol = solve_ivp(rhs, (t0, t1), np.concatenate([x, r]), dense_output=dense, **self.ivp)
+        except _Stop as stop:
+            self.fail(stop.t, stop.y[:n], stop.why)
         if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
-            k = len(self.X)
-            self.t.append(float(sol.t[-1]))
-            self.X.append(sol.y[:n, -1].copy())
-            raise NonFiniteStateError(f"state became non-finite at sample {k} (t = {sol.t[-1]:.6g}); "
-                                      f"solver: {sol.message}", k=k, x=self.X[-1], partial=self.result())
+            self.fail(float(sol.t[-1]), sol.y[:n, -1], f"the state became non-finite or the integration failed; "
+                      f"solver: {sol.message}")
         return sol
+
+    def fail(self, t: float, x: np.ndarray, why: str):
+        """Raise ``NonFiniteStateError`` at ``(t, x)``, the new last sample of the partial result."""
+        k = len(self.X)
+        self.t.append(float(t))
+        self.X.append(np.array(x, dtype=float))
+        raise NonFiniteStateError(f"integration stopped at sample {k} (t = {t:.6g}): {why}", k=k,
+                                  x=self.X[-1], partial=self.result())
 
     def advance(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray):
         """Integrate to the next grid point or the first violation; return ``(e, threshold)`` at an event."""
         plan, j = self.ch.plan, self.ch.j
         t_end = min(self.t_i + (j + 1) * self.beta, self.T)
+        if not t_end > t:
+            raise ValueError(f"beta = {self.beta:g} is below the float resolution at t = {t:.17g} "
+                             f"(spacing {np.spacing(t):.3g}): the loop cannot advance; use a larger beta")
         flow = not plan.hold
         r = plan.reference_at(j) if (plan.hold or j < plan.reference.shape[0]) else x
         checked = j >= 1   # no check on [t_i, t_i + beta): proper recalculation times
@@ -161,7 +211,11 @@ class _SampleAndHold:
         return e, self.trial(y[: self.n], y[self.n:], t_event)[1]
 
     def locate(self, sol, a: float, b: float) -> float | None:
-        """First time in ``(a, b)`` where the rule is violated, to within ``event_tol`` (the later end)."""
+        """First time in ``(a, b)`` where the rule is violated, to within ``event_tol`` (the later end).
+
+        The bisection stops at ``event_tol`` or at float resolution (no double
+        strictly between the ends), whichever comes first, and after at most
+        ``_MAX_BISECTIONS`` halvings."""
         n = self.n
 
         def violated(s: float) -> bool:
@@ -177,8 +231,10 @@ class _SampleAndHold:
             lo = float(s)
         else:
             return None
-        while hi - lo > self.event_tol:
+        for _ in range(_MAX_BISECTIONS):
             mid = 0.5 * (lo + hi)
+            if hi - lo <= self.event_tol or not lo < mid < hi:   # to event_tol, or no double in between
+                break
             if violated(mid):
                 hi = mid
             else:
@@ -201,6 +257,7 @@ def simulate_continuous(
     atol: float = 1e-10,
     method: str = "RK45",
     probes: int = 16,
+    max_f_evals: int = 1_000_000,
 ) -> ClosedLoopResult:
     """Sample-and-hold closed loop of ``xdot = f(x, u) + w`` on ``[0, T]`` (Chapters 6-7).
 
@@ -227,7 +284,9 @@ def simulate_continuous(
     seed : int, optional
         Seed of the disturbance generator; required with ``disturbance``.
     event_tol : float
-        Width to which the first violation of the rule is located.
+        Width to which the first violation of the rule is located; below the
+        float resolution at ``t`` (``np.spacing(t)``) it is located to that
+        resolution instead.
     rtol, atol : float
         Tolerances of :func:`scipy.integrate.solve_ivp`.
     method : str
@@ -236,11 +295,32 @@ def simulate_continuous(
         Equispaced points per period at which the rule is probed (besides the
         solver's steps) before bisection; a violation shorter than their spacing
         may be missed.
+    max_f_evals : int
+        Evaluations of ``f`` allowed in one integration (one sample interval,
+        or the search for an event in it); beyond, ``NonFiniteStateError``
+        (the integration failed) with the partial result, so that a stiff or
+        very long interval cannot keep the loop busy for ever.
 
     Returns
     -------
     ClosedLoopResult
         With ``t`` at the grid points, the event times and ``T``, and ``dt = beta``.
+
+    Raises
+    ------
+    NonFiniteStateError
+        A non-finite state, disturbance or value of ``f`` (checked at every
+        evaluation of ``f``), a failed integration, or more than
+        ``max_f_evals`` evaluations; with ``k``, ``x`` and ``partial``.
+    SolveError
+        From the controller at sample ``k``, with ``k``, ``x`` and ``partial``.
+    ValueError
+        ``beta`` below the float resolution at the current time (the loop
+        cannot advance), besides the bad arguments.
+    Exception
+        Anything raised inside the loop (``f`` of the wrong shape, a
+        controller's or rule's error) is raised again unchanged in type, with
+        ``partial`` (the samples before it) and a note.
 
     Examples
     --------
@@ -261,5 +341,5 @@ def simulate_continuous(
            "method": check_choice("method", method, _METHODS)}
     loop = _SampleAndHold(f, _Channel(controller, rule, range(x0.size), beta), x0, T, beta, disturbance,
                           _seeded(disturbance, seed), positive_scalar("event_tol", event_tol),
-                          positive_int("probes", probes), ivp)
+                          positive_int("probes", probes), ivp, positive_int("max_f_evals", max_f_evals))
     return loop.run()

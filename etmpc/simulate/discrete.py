@@ -15,11 +15,15 @@ For a held state feedback ``u = K x(k_i)`` (Chapter 2) the reference is
 ``x(k_i)`` itself, so ``e(k) = x(k_i) - x(k)`` as in (2.6); for an MPC sequence it
 is the predicted ``x^(k | k_i)``.
 
-A failure keeps what was computed: a :class:`~etmpc.errors.SolveError` raised by
-the controller at step ``k`` is re-raised with ``exc.k = k``, ``exc.x`` (the
-state the controller was given) and ``exc.partial`` (the result of steps
-``0..k-1``, ``partial.x[-1] = x(k)``); a non-finite state raises
-:class:`~etmpc.errors.NonFiniteStateError` with the same attributes.
+A failure keeps what was computed: *any* exception raised inside the loop at
+step ``k`` (by the controller, the rule, the plant, the disturbance: a
+:class:`~etmpc.errors.SolveError`, a plant of the wrong shape, a controller's
+``ValueError`` or bug) is raised again, of the same type, with
+``exc.partial``, the result of steps ``0..k-1`` (``partial.x[-1] = x(k)``), and
+a note saying so (:func:`~etmpc.errors.attach_partial`). A ``SolveError`` also
+gets ``exc.k = k`` and ``exc.x`` (the state the controller was given); a
+non-finite state raises :class:`~etmpc.errors.NonFiniteStateError` with the
+same attributes.
 
 The per-agent part of the loop, :class:`_Channel`, is shared by the
 decentralized loop here, the communicating agents of :mod:`.agents` and the
@@ -35,9 +39,8 @@ import numpy as np
 
 from .._validation import as_vector, check_callable, positive_int, positive_scalar
 from ..control.base import Controller, Plan
-from ..errors import SolveError
+from ..errors import NonFiniteStateError, SolveError, attach_partial
 from ..triggering.base import TriggerRule, as_rule, rule_name
-from ..errors import NonFiniteStateError
 from .result import Agent, ClosedLoopResult, DecentralizedResult
 
 __all__ = ["simulate", "simulate_decentralized"]
@@ -186,22 +189,27 @@ def _run(plant, channels: list[_Channel], x0: np.ndarray, steps, disturbance: Di
     X[0] = x0
     W = np.zeros((steps, n))
     for k in range(steps):
-        x = X[k]
         try:
-            u = np.concatenate([c.step(k, x) for c in channels])
-        except SolveError as exc:
-            exc.partial = finish(X[: k + 1], W[:k])
-            exc.add_note(f"raised at step {k} of the closed loop; exc.partial holds the {k} steps before it")
+            _step(plant, channels, X, W, k, disturbance, rng, on_step)
+        except Exception as exc:   # any failure: re-raised as it is, with what was computed attached
+            attach_partial(exc, lambda k=k: finish(X[: k + 1], W[:k]), f"step {k} of the closed loop")
             raise
-        if on_step is not None:
-            on_step(k)
-        if disturbance is not None:
-            W[k] = checked_state("disturbance", disturbance(rng, k, x), n)
-        X[k + 1] = checked_state("plant", plant(x, u), n) + W[k]
         if not np.all(np.isfinite(X[k + 1])):
             raise NonFiniteStateError(f"state became non-finite at step {k + 1}: {X[k + 1]}", k=k + 1,
                                       x=X[k + 1].copy(), partial=finish(X[: k + 2], W[: k + 1]))
     return finish(X, W)
+
+
+def _step(plant, channels: list[_Channel], X: np.ndarray, W: np.ndarray, k: int, disturbance: Disturbance | None,
+          rng: np.random.Generator, on_step: Callable[[int], None] | None) -> None:
+    """Step ``k`` of :func:`_run`: the channels' inputs, the broadcasts, ``w(k)`` and ``X[k + 1]``."""
+    x = X[k]
+    u = np.concatenate([c.step(k, x) for c in channels])
+    if on_step is not None:
+        on_step(k)
+    if disturbance is not None:
+        W[k] = checked_state("disturbance", disturbance(rng, k, x), X.shape[1])
+    X[k + 1] = checked_state("plant", plant(x, u), X.shape[1]) + W[k]
 
 
 def _times(X: np.ndarray, dt: float) -> np.ndarray:
@@ -250,6 +258,9 @@ def simulate(
     ------
     SolveError
         From the controller at step ``k``, with ``k``, ``x`` and ``partial`` set.
+    Exception
+        Any other exception raised inside the loop at step ``k`` is raised again
+        unchanged in type, with ``partial`` (steps ``0..k-1``) and a note.
     NonFiniteStateError
         If the state becomes non-finite (a ``FloatingPointError``), with ``partial``.
     TypeError

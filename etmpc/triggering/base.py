@@ -13,7 +13,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["TriggerRule", "as_rule"]
+__all__ = ["TriggerRule", "as_rule", "not_nan"]
 
 
 class TriggerRule(Protocol):
@@ -48,6 +48,32 @@ class TriggerRule(Protocol):
 def rule_name(rule: Any) -> str:
     """The rule's ``name`` attribute, or its class name."""
     return str(getattr(rule, "name", type(rule).__name__))
+
+
+def not_nan(rule: Any, quantity: str, value: Any, j: int | None = None) -> float:
+    """``float(value)``, or ``FloatingPointError`` naming the rule and the quantity if it is NaN.
+
+    For the quantities a rule computes at run time (its threshold, an error
+    norm, a stage-cost bound): a NaN compares false with everything, so
+    ``check`` would return ``(False, nan)`` and the rule would never fire
+    again while the state grows. Infinite values pass (some thresholds are
+    ``inf`` by design).
+
+    Examples
+    --------
+    >>> from etmpc.triggering import RelativeErrorTrigger
+    >>> not_nan(RelativeErrorTrigger(0.5), "threshold", 2.5, j=1)
+    2.5
+    >>> not_nan(RelativeErrorTrigger(0.5), "threshold", float("nan"), j=3)
+    Traceback (most recent call last):
+    ...
+    FloatingPointError: rule 'event-triggered' (RelativeErrorTrigger): threshold is nan at j = 3
+    """
+    v = float(value)
+    if v != v:
+        at = "" if j is None else f" at j = {j}"
+        raise FloatingPointError(f"rule {rule_name(rule)!r} ({type(rule).__name__}): {quantity} is nan{at}")
+    return v
 
 
 def _takes_five(method) -> bool:

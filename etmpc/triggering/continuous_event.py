@@ -25,6 +25,7 @@ import numpy as np
 
 from .._validation import check_callable, check_choice, check_sigma, positive_int, positive_scalar
 from ..theory.ch06 import TRIGGER_FORMS, trigger_lhs
+from .base import not_nan
 from .continuous_self import prediction_cost
 
 __all__ = ["ContinuousEventTrigger"]
@@ -115,10 +116,10 @@ class ContinuousEventTrigger:
     def check(self, state: Callable[[float], float], j: int, x: np.ndarray, e: np.ndarray,
               tau: float) -> tuple[bool, float]:
         s = min(max(float(tau), 0.0), self.T_p)
-        budget = self.sigma * state(s)
-        b = self.lhs(s, 0.0)
-        a = self.lhs(s, 1.0) - b
-        en = float(np.linalg.norm(e))
+        budget = not_nan(self, f"sigma L_Q(t_i + tau) at tau = {s:.6g}", self.sigma * state(s), j)
+        b = not_nan(self, "the left side of (6.19) at e = 0", self.lhs(s, 0.0), j)
+        a = not_nan(self, "the left side of (6.19) at ||e|| = 1", self.lhs(s, 1.0), j) - b
+        en = not_nan(self, "||e||", np.linalg.norm(e), j)
         threshold = (budget - b) / a if a > 0 else float("inf")
         if budget - b < 0:
             threshold = float("-inf")

@@ -32,6 +32,7 @@ import numpy as np
 from .._validation import check_callable, check_sigma, positive_int, positive_scalar
 from ..models.integrate import rk4
 from ..theory.ch07 import SelfTriggerTime, self_trigger_time
+from .base import not_nan
 
 __all__ = ["ContinuousSelfTrigger", "MeasuredErrorTrigger", "SelfTriggerRecord", "prediction_cost"]
 
@@ -198,6 +199,6 @@ class MeasuredErrorTrigger:
     def check(self, state: Callable[[float], float], j: int, x: np.ndarray, e: np.ndarray,
               tau: float) -> tuple[bool, float]:
         gain = self.L_F * max(self.T_p - tau, 0.0) + self.L_E
-        budget = self.sigma * state(tau)
+        budget = not_nan(self, f"sigma L_Q(t_i + tau) at tau = {float(tau):.6g}", self.sigma * state(tau), j)
         threshold = budget / gain if gain > 0 else float("inf")
-        return bool(gain * float(np.linalg.norm(e)) > budget), float(threshold)
+        return bool(gain * not_nan(self, "||e||", np.linalg.norm(e), j) > budget), float(threshold)

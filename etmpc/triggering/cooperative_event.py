@@ -19,6 +19,7 @@ import numpy as np
 from .._validation import check_callable, check_choice, positive_scalar, scalar_in
 from ..control.cooperative_ch04 import HeldNeighbourNMPC
 from ..theory.ch04 import event_margins
+from .base import not_nan
 
 __all__ = ["CooperativeEventTrigger", "EventCheck"]
 
@@ -147,7 +148,9 @@ class CooperativeEventTrigger:
         xs = state.xs[0:t + 1] if self.form == "corrected" else state.xs[1:t + 2]
         r_values = [float(self.r(xv - self.mpc.target)) for xv in xs]
         e_w, term = self.coupling_term(state, t, w_now)
+        not_nan(self, "the coupling term", term, j)
         a, b = event_margins(t, self.mpc.N, self.sigma, term, state.before, r_values)
+        a, b = not_nan(self, "the margin of (4.24a)", a, j), not_nan(self, "the margin of (4.24b)", b, j)
         state.before = term
         self.checks.append(EventCheck(k, state.k0, t, e_w, term, a, b))
         return bool(a < 0 or b < 0), a

@@ -28,6 +28,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._validation import as_vector, check_choice, check_sigma, positive_scalar
+from .base import not_nan
 
 __all__ = ["ActiveSetChange", "CorrectedTrigger"]
 
@@ -99,8 +100,8 @@ class CorrectedTrigger:
             return True, float("nan")
         plan = state["plan"]
         z = x if self.states == "measured" else plan.reference_at(j)
-        state["sum"] += float(np.linalg.norm(z)) ** self.omega
-        err = float(np.linalg.norm(e))
+        state["sum"] += not_nan(self, "||z||^omega", float(np.linalg.norm(z)) ** self.omega, step)
+        err = not_nan(self, "||e||", np.linalg.norm(e), step)
         value = self.C1[j] * err - self._bound(j, state["sum"])
         threshold = self._bound(j, state["sum"]) / self.C1[j]
         violated = value > 0 or (state["prev"] is not None and value > state["prev"])

@@ -11,6 +11,7 @@ import numpy as np
 
 from .._validation import as_vector, check_callable, check_choice, check_sigma, positive_int
 from ..theory.ch03 import PWATriggerConstants
+from .base import not_nan
 
 __all__ = ["CostDecreaseTrigger", "pwa_trigger"]
 
@@ -124,14 +125,15 @@ class CostDecreaseTrigger:
         m = j - 1
         if m >= len(self.L_Z):
             return True, float("nan")
-        en = float(np.linalg.norm(e))
+        en = not_nan(self, "||e||", np.linalg.norm(e), j)
         norms = state["norms"]
-        budget = self.sigma * sum(self.stage_lower(r) for r in norms[: m + 1])
+        budget = self.sigma * sum(not_nan(self, "stage_lower(||z||)", self.stage_lower(r), j) for r in norms[: m + 1])
         threshold = budget / self.L_Z[m]
         violated = self.L_Z[m] * en > budget
         if m >= 1 and state["e_prev"] is not None:
             l_star = m if self.form == "corrected" else m - 1
-            lhs = self.L_Z[m] * en - self.sigma * self.stage_lower(norms[l_star])
+            lower = not_nan(self, "stage_lower(||z||)", self.stage_lower(norms[l_star]), j)
+            lhs = self.L_Z[m] * en - self.sigma * lower
             violated |= lhs > self.L_Z[m - 1] * state["e_prev"]
         if self.feasibility is not None:
             violated |= en > self.feasibility[m]

@@ -9,6 +9,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .._validation import check_callable, positive_scalar
+from .base import not_nan
 
 __all__ = ["LyapunovLineTrigger", "RelativeErrorTrigger"]
 
@@ -49,8 +50,8 @@ class RelativeErrorTrigger:
         return None
 
     def check(self, state: None, j: int, x: np.ndarray, e: np.ndarray, tau: float) -> tuple[bool, float]:
-        threshold = self.mu * float(np.linalg.norm(x))
-        return float(np.linalg.norm(e)) > threshold, threshold
+        threshold = not_nan(self, "threshold mu ||x||", self.mu * float(np.linalg.norm(x)), j)
+        return not_nan(self, "||e||", np.linalg.norm(e), j) > threshold, threshold
 
 
 @dataclass(frozen=True)
@@ -81,5 +82,5 @@ class LyapunovLineTrigger:
         return float(self.W(x_i))
 
     def check(self, state: float, j: int, x: np.ndarray, e: np.ndarray, tau: float) -> tuple[bool, float]:
-        line = (1 - self.xi * j) * state
-        return float(self.W(x)) > line, line
+        line = not_nan(self, "the line (1 - xi j) W(x(k_i))", (1 - self.xi * j) * state, j)
+        return not_nan(self, "W(x)", self.W(x), j) > line, line

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from .._validation import check_sigma, positive_int, positive_scalar
+from .base import not_nan
 
 __all__ = ["ErrorDecreaseTrigger"]
 
@@ -106,7 +107,7 @@ class ErrorDecreaseTrigger:
         en = float(np.linalg.norm(np.asarray(e, dtype=float)))
         if not np.isfinite(en):
             raise ValueError(f"the predicted error e_M is not finite at j = {j}: {e!r}")
-        bound = self.bound(state["e_prev"])
+        bound = not_nan(self, "bound max(sigma ||e_(j-1)||, threshold)", self.bound(state["e_prev"]), j)
         violated = en > bound
         if self.max_interval is not None:
             violated |= j >= self.max_interval

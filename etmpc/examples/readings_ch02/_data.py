@@ -11,6 +11,7 @@ import numpy as np
 
 from ... import linalg, models
 from ..._validation import check_choice
+from ...errors import RUN_FAILURES, is_run_failure
 from ...analysis import matrix_misprints, scalar_misprints
 
 __all__ = ["PrintedData", "data_misprints", "printed_data"]
@@ -131,7 +132,9 @@ class _Loops:
         if key not in self._cache:
             try:
                 self._cache[key] = make()
-            except Exception as exc:  # noqa: BLE001 - a failed reading is reported, not dropped
+            except RUN_FAILURES as exc:   # a failed reading is kept and raised again; a bug is raised now
+                if not is_run_failure(exc):
+                    raise
                 self._cache[key] = exc
         value = self._cache[key]
         if isinstance(value, Exception):
