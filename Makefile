@@ -9,7 +9,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.etmpc-installed
 JB      = $(VENV)/bin/jupyter-book
 
-.PHONY: book book-strict test lint unit nbval browser bench pdf clean
+.PHONY: book book-strict test lint unit nbval browser bench pdf sweeps reproduce clean
 
 $(STAMP): requirements.txt pyproject.toml etmpc/__init__.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -51,6 +51,21 @@ browser: book
 pdf: $(STAMP)
 	$(PY) book/_tools/build_pdf.py
 	$(PY) -m pytest tests/test_pdf.py -q -rs
+
+# The heavy sweeps (etmpc.examples.sweeps.SWEEPS) -> book/results/sweeps/<name>.json with their
+# provenance (grid, seeds, hashes of the etmpc source and of the sweep's code, versions, commit);
+# joblib workers here, or the dask cluster of ETMPC_DASK_ADDRESS. A notebook that reads a file older
+# than the code fails: rerun after changing etmpc. make test spot-checks every file bit for bit.
+# SWEEPS_ARGS="--only ch07_schemes --n-jobs 1" etc.
+SWEEPS_ARGS ?=
+sweeps: $(STAMP)
+	$(PY) book/_tools/make_sweeps.py $(SWEEPS_ARGS)
+
+# Everything from scratch: the sweeps (their wall time recorded in book/results/sweeps/_reproduce.json),
+# then every notebook re-executed and compared (nbval).
+reproduce: $(STAMP)
+	$(PY) book/_tools/make_sweeps.py --reproduce $(SWEEPS_ARGS)
+	$(MAKE) nbval
 
 # Benchmarks (not part of `make test`): ratios within one run of interleaved repeats, written to
 # benchmarks/results/*.json; re-execute book/benchmarks.ipynb after a run. `--quick`: a smoke run.

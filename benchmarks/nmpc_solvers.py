@@ -436,7 +436,8 @@ def bench(ocp: OCP, repeats: int, steps: int, peer_steps: int, peers: tuple, pee
     cost_diff = {c: float(np.nanmax(np.abs(np.asarray(v, float) - ref) / np.maximum(np.abs(ref), 1e-12)))
                  for c, v in costs.items() if len(v) == len(ref)}
     return {"problem": ocp.name, "states": len(states), "repeats": repeats, "figures": figures,
-            "not_successful_solves_all_repeats": failures, "solves_per_case_all_repeats": repeats * len(states), "max_relative_cost_difference_to_etmpc_ipopt": cost_diff,
+            "not_successful_solves_all_repeats": failures, "solves_per_case_all_repeats": repeats * len(states),
+            "max_relative_cost_difference_to_etmpc_ipopt": cost_diff,
             "iterations": {c: spread(v) for c, v in iters.items() if v}, "peers": peer_notes,
             "default_setting": {"case": default, "fastest_bare_per_repeat": fastest_names}}
 

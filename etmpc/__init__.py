@@ -49,7 +49,8 @@ from .plotting import *  # noqa: F401,F403
 from .ledger import *  # noqa: F401,F403
 from .report import *  # noqa: F401,F403
 # ``etmpc.simulate`` is the function simulate(); the subpackage is sys.modules["etmpc.simulate"]
-from . import _validation, analysis, control, errors, examples, ledger, linalg, models, plotting, report, theory, triggering
+from . import _validation, analysis, control, errors, examples  # noqa: F401 - etmpc._validation, etmpc.examples as attributes
+from . import ledger, linalg, models, plotting, report, theory, triggering
 
 __all__ = sorted({
     *errors.__all__,

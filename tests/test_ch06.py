@@ -29,7 +29,7 @@ def test_gamma_is_attained_by_the_worst_case_scalar_system():
 def test_mu_derived_is_the_integral_and_the_printed_mu_is_larger():
     g, L_f, T_p = 0.1, 2.0, 1.5
     for s in (0.0, 0.2, 0.7, 1.5):
-        ref = quad(lambda tau: ch06.gamma(tau - s, g, L_f), s, T_p)[0]
+        ref = quad(lambda tau: ch06.gamma(tau - s, g, L_f), s, T_p)[0]  # noqa: B023 - called in the same iteration
         assert ch06.mu_derived(s, g, L_f, T_p) == pytest.approx(ref, rel=1e-10, abs=1e-14)
         assert ch06.mu_printed(s, g, L_f, T_p) >= ch06.mu_derived(s, g, L_f, T_p) - 1e-15
     assert ch06.mu_printed(0.0, g, L_f, T_p) == pytest.approx(ch06.mu_derived(0.0, g, L_f, T_p))

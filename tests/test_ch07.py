@@ -118,8 +118,10 @@ def test_lemma9_sharp_bound_is_attained_by_a_constant_current():
     x0 = np.array([-5.0, 1.0, 0.2])
     x, xh, t = x0.copy(), x0.copy(), 0.0
     for u in U:
-        x = solve_ivp(lambda s, z: unicycle_ct(z, u) + w, (0, 0.1), x, rtol=1e-11, atol=1e-11).y[:, -1]
-        xh = solve_ivp(lambda s, z: unicycle_ct(z, u), (0, 0.1), xh, rtol=1e-11, atol=1e-11).y[:, -1]
+        x = solve_ivp(lambda s, z: unicycle_ct(z, u) + w, (0, 0.1), x,  # noqa: B023 - called in the same iteration
+                      rtol=1e-11, atol=1e-11).y[:, -1]
+        xh = solve_ivp(lambda s, z: unicycle_ct(z, u), (0, 0.1), xh,  # noqa: B023 - called in the same iteration
+                       rtol=1e-11, atol=1e-11).y[:, -1]
         t += 0.1
         assert np.linalg.norm(x - xh) == pytest.approx(ch07.gamma_sharp(t, 0.5), rel=1e-7)
         assert np.linalg.norm(x - xh) <= ch07.gamma_printed(t, 2.0, 0.5)

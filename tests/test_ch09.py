@@ -7,7 +7,7 @@ import pytest
 
 from etmpc.control.gradient import GradientMPC, equilibrium_control, shift_matrices
 from etmpc.errors import SolveError
-from etmpc.examples.compliant import CompliantParameters, make_compliant
+from etmpc.examples.compliant import make_compliant
 from etmpc.models import ManipulatorParams, rk4
 from etmpc.models.compliant import (CompliantWall, arm_jacobian, contact_dynamics, end_effector,
                                     inverse_kinematics, static_torque)
@@ -61,8 +61,8 @@ def test_gradient_end_point_jacobian_against_finite_differences():
     x, U = np.array([0.3, -0.2]), np.array([[0.1], [0.4], [-0.3]])
     phi, J = mpc.end_point(x, U)
     eps = 1e-6
-    fd = np.column_stack([(mpc.end_point(x, U + eps * e.reshape(3, 1))[0] - mpc.end_point(x, U - eps * e.reshape(3, 1))[0])
-                          / (2 * eps) for e in np.eye(3)])
+    fd = np.column_stack([(mpc.end_point(x, U + eps * e.reshape(3, 1))[0]
+                           - mpc.end_point(x, U - eps * e.reshape(3, 1))[0]) / (2 * eps) for e in np.eye(3)])
     assert np.allclose(J, fd, atol=1e-7)
     assert np.allclose(phi, mpc.predict(x, U)[-1])
 

@@ -200,7 +200,8 @@ def test_bad_form_raises():
 
 
 def test_constants_are_stored_as_float_tuples():
-    r = CostDecreaseTrigger(L_Z=np.array([3, 2, 1]), stage_lower=sq, sigma=0.5, feasibility=[1, 2, 3], states="measured")
+    r = CostDecreaseTrigger(L_Z=np.array([3, 2, 1]), stage_lower=sq, sigma=0.5, feasibility=[1, 2, 3],
+                            states="measured")
     assert r.L_Z == (3.0, 2.0, 1.0) and r.feasibility == (1.0, 2.0, 3.0)
 
 
@@ -268,7 +269,7 @@ def test_nominal_run_never_triggers_early(setup):
     assert res.error_norms.max() < 1e-8  # the nominal prediction is exact up to the solver tolerance
     checks = recheck(res, trig)
     assert len(checks) == 3 * (N - 1)
-    for k, j, a_ok, b_ok, fired in checks:
+    for _k, _j, a_ok, b_ok, fired in checks:
         assert a_ok and b_ok and not fired
 
 
@@ -301,7 +302,7 @@ def test_disturbed_run_triggers_earlier_and_obeys_the_rule(setup):
     assert res.inter_event_times.min() < N
     checks = recheck(res, trig)
     n_fired = n_b_only = 0
-    for k, j, a_ok, b_ok, fired in checks:
+    for k, _j, a_ok, b_ok, fired in checks:
         if fired:
             n_fired += 1
             n_b_only += a_ok and not b_ok

@@ -12,7 +12,6 @@ import sys
 import numpy as np
 import pytest
 
-import etmpc
 from etmpc._determinism import THREAD_VARIABLES, pin_threads, pinned_threads, thread_info
 from etmpc.analysis import run_seeds
 

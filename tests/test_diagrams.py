@@ -130,7 +130,7 @@ def test_blocks_and_arrows_of_the_team():
     assert len(blocks) == 3
     assert len(arrows) == sum(len(n) for n in graph.values())   # one arrow j -> i per j in G^i
     labels = [t.get_text() for t in ax.texts]
-    for i, nbrs in graph.items():
+    for _i, nbrs in graph.items():
         for j in nbrs:
             assert f"$x^{{{j}}}$" in labels
 

@@ -31,7 +31,7 @@ def test_result_files_exist():
 
 def test_the_committed_ledger_is_valid():
     """Schema, statuses, notes, thesis side, completeness: the same check as the book build."""
-    entries, problems = validate_ledger(LEDGER_DIR)
+    entries, problems = validate_ledger(LEDGER_DIR, require_check=True)
     assert problems == []
     assert len(entries) >= len(load_thesis_entries(LEDGER_DIR))
 

@@ -68,7 +68,8 @@ def test_manipulator_mass_matrix_symmetric_positive_definite():
     dqdd_dtau = ca.Function("M", [x, u], [ca.jacobian(fc(x, u)[2:], u)])
     Bf, _, _ = lagrangian_model()
     rng = np.random.default_rng(1)
-    for q in [np.zeros(2), np.array([np.pi / 2, 0.0]), np.array([0.3, np.pi])] + list(rng.uniform(-np.pi, np.pi, (20, 2))):
+    for q in ([np.zeros(2), np.array([np.pi / 2, 0.0]), np.array([0.3, np.pi])]
+              + list(rng.uniform(-np.pi, np.pi, (20, 2)))):
         # with q' = 0 the Coriolis term vanishes and qdd = B^-1 (tau - g) is affine in tau
         Binv = np.asarray(dqdd_dtau(np.r_[q, 0, 0], np.zeros(2)))
         Bm = np.linalg.inv(Binv)

@@ -344,7 +344,8 @@ def test_decentralized_agents_trigger_independently():
     plant, A, B = _coupled_linear()
     k1 = np.array([[-0.5, 0.0]])
     x0 = np.array([1.0, -1.0, 0.5, 0.2])
-    agents = [Agent(state_feedback(k1), PeriodicTrigger(2), (0, 1)), Agent(state_feedback(k1), PeriodicTrigger(5), (2, 3))]
+    agents = [Agent(state_feedback(k1), PeriodicTrigger(2), (0, 1)),
+              Agent(state_feedback(k1), PeriodicTrigger(5), (2, 3))]
     res = simulate_decentralized(plant, agents, x0, 20)
     np.testing.assert_array_equal(res.agents[0].trigger_instants, np.arange(0, 20, 2))
     np.testing.assert_array_equal(res.agents[1].trigger_instants, np.arange(0, 20, 5))

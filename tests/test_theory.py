@@ -423,7 +423,8 @@ def test_error_bound_recursion(L):
         assert theory.error_bound(L, k) == pytest.approx(b, rel=1e-6, abs=1e-12)
         b = 2 * L * b + (1 + L)
     assert theory.error_bound(L, 0, "printed") == 0.0
-    assert theory.error_bound(L, 3, "printed") == pytest.approx(((2 * L) ** 3 - 1) / (2 * (2 * L - 1)) if L != 0.5 else 1.5)
+    assert theory.error_bound(L, 3, "printed") == pytest.approx(
+        ((2 * L) ** 3 - 1) / (2 * (2 * L - 1)) if L != 0.5 else 1.5)
 
 
 def test_error_bound_near_2L_equal_1_is_still_an_upper_bound():

@@ -96,7 +96,7 @@ def test_lemma1_manipulator_with_sampled_disturbances():
     gamma = 0.02
     rng = np.random.default_rng(1)
     worst_ratio = {1: 0.0, 2: 0.0}  # j = 1 and j >= 2
-    for trial in range(10):
+    for _trial in range(10):
         x0 = rng.uniform([-1.5, -1.5, -1, -1], [1.5, 1.5, 1, 1])
         U = rng.uniform(-5, 5, size=(10, 2))
         x_hat, x = x0.copy(), x0.copy()

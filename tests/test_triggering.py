@@ -177,7 +177,8 @@ def test_self_trigger_ignores_x_and_e():
     assert a.inter_event_times.max() > 1
     # direct calls: the result depends only on (state, j)
     for j in range(1, 6):
-        assert rule.check(3, j, None, None, float(j)) == pytest.approx(rule.check(3, j, np.ones(2), "junk", float(j)), nan_ok=True)
+        assert rule.check(3, j, None, None, float(j)) == pytest.approx(
+            rule.check(3, j, np.ones(2), "junk", float(j)), nan_ok=True)
         assert rule.check(3, j, None, None, float(j))[0] == (j >= 3)
 
 

@@ -63,7 +63,7 @@ def check_ledger(ledger_dir) -> None:
     """
     ledger_dir = Path(ledger_dir)
     if ledger_dir.is_dir():
-        _, problems = validate_ledger(ledger_dir)
+        _, problems = validate_ledger(ledger_dir, require_check=True)
         if problems:
             raise LedgerError(f"the reproduction ledger ({ledger_dir}) is invalid:\n  " + "\n  ".join(problems))
 
@@ -209,7 +209,7 @@ class LedgerTable(SphinxDirective):
         for f in files:
             self.env.note_dependency(f)
         _ledger_pages(self.env)[self.env.docname] = (str(folder), files)
-        entries, problems = validate_ledger(folder)
+        entries, problems = validate_ledger(folder, require_check=True)
         if problems:
             raise LedgerError(f"the reproduction ledger ({folder}) is invalid:\n  " + "\n  ".join(problems))
         docs = self._chapter_docs()

@@ -18,6 +18,7 @@ from . import readings
 from . import bounds
 from . import seeds
 from . import sweep
+from . import artifacts
 from . import sampling_patterns
 from . import verification
 from .sets import *  # noqa: F401,F403
@@ -34,6 +35,7 @@ from .readings import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .seeds import *  # noqa: F401,F403
 from .sweep import *  # noqa: F401,F403
+from .artifacts import *  # noqa: F401,F403
 from .sampling_patterns import *  # noqa: F401,F403
 from .verification import *  # noqa: F401,F403
 
@@ -52,6 +54,7 @@ __all__ = [
     *bounds.__all__,
     *seeds.__all__,
     *sweep.__all__,
+    *artifacts.__all__,
     *sampling_patterns.__all__,
     *verification.__all__,
 ]

@@ -259,6 +259,7 @@ def distinct_values(values: Sequence[float], rtol: float = DISTINCT_RTOL) -> lis
     vals = sorted(float(v) for v in values)
     finite = [v for v in vals if math.isfinite(v)]
     out: list[float] = []
+    prev = math.nan   # the previous value of the chain; read only once ``out`` has a member
     for v in finite:
         if not out or v - prev > rtol * max(abs(v), abs(prev)):
             out.append(v)

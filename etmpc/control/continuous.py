@@ -55,10 +55,11 @@ def horizon_steps(T_p: float, beta: float, *, rtol: float = 1e-9) -> int:
     --------
     >>> horizon_steps(2.0, 0.1)
     20
-    >>> horizon_steps(0.25, 0.1)
+    >>> horizon_steps(0.25, 0.1)  # doctest: +NORMALIZE_WHITESPACE
     Traceback (most recent call last):
     ...
-    ValueError: T_p = 0.25 must be a multiple of beta = 0.1 (the input is piecewise constant on the grid of beta): T_p / beta = 2.5; choose T_p = 0.2 or 0.3
+    ValueError: T_p = 0.25 must be a multiple of beta = 0.1 (the input is piecewise constant on the grid of beta):
+        T_p / beta = 2.5; choose T_p = 0.2 or 0.3
     """
     T_p, beta = positive_scalar("T_p", T_p), positive_scalar("beta", beta)
     if T_p <= beta:
@@ -168,10 +169,12 @@ class ContinuousNMPC:
     ...                     terminal_cost=lambda x: 10 * x[0] ** 2)
     >>> ct.N, bool(ct.solve([1.0]).inputs[0, 0] < 0)
     (5, True)
-    >>> ContinuousNMPC(lambda x, u: u + 0 * x, 1, 1, 0.1, 0.1, stage_cost=lambda x, u: x[0] ** 2)
+    >>> ContinuousNMPC(lambda x, u: u + 0 * x, 1, 1, 0.1, 0.1,  # doctest: +NORMALIZE_WHITESPACE
+    ...                stage_cost=lambda x, u: x[0] ** 2)
     Traceback (most recent call last):
     ...
-    ValueError: T_p = 0.1 must be larger than beta = 0.1 (Assumption 20: beta <= t_{i+1} - t_i < T_p); increase T_p or decrease beta
+    ValueError: T_p = 0.1 must be larger than beta = 0.1 (Assumption 20: beta <= t_{i+1} - t_i < T_p);
+        increase T_p or decrease beta
     """
 
     def __init__(self, f: Callable, n: int, m: int, T_p: float, beta: float, stage_cost: Callable,

@@ -89,7 +89,7 @@ def casadi_gains(mpc: NonlinearMPC, solution: Solution, *, min_lam: float = 1e-6
             c = ocp.sym.sym("c", fixed.size)
             shift = ca.vertcat(*[d[i - rows.start] if rows.start <= i < rows.stop else 0
                                  for i in range(ocp.lbg.size)])
-            sub = lambda e: ca.substitute(e, w[fixed.tolist()], c)  # noqa: E731
+            sub = lambda e, fixed=fixed, c=c: ca.substitute(e, w[fixed.tolist()], c)  # noqa: E731
             nlp = {"x": w[keep.tolist()], "p": ca.vertcat(ocp.nlp["p"], d, c),
                    "f": sub(ocp.nlp["f"]), "g": sub(ocp.nlp["g"] - shift)}
             n_p = solution.parameters.size

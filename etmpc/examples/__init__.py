@@ -35,8 +35,9 @@ from . import agents
 from . import vehicle_ct
 from . import chen_allgower
 from . import compliant
+from . import sweeps  # noqa: F401 - the module as the attribute etmpc.examples.sweeps (not star-exported)
 from . import compliant_event
-from . import agents_ch04
+from . import agents_ch04  # noqa: F401 - the module as the attribute etmpc.examples.agents_ch04 (names imported below)
 from . import runs
 from . import readings_ch02
 from . import design
@@ -57,6 +58,8 @@ from .agents_ch04 import Ch4Example, Ch4Parameters, make_team
 from .runs import *  # noqa: F401,F403
 from .design import *  # noqa: F401,F403
 
-__all__ = ["Case", "Interval", "describe", *runs.__all__, *design.__all__, *arm.__all__, *vehicle.__all__, *pendulums.__all__, *pwa.__all__, *aperiodic.__all__, *agents.__all__, *vehicle_ct.__all__, *chen_allgower.__all__, *compliant.__all__, *compliant_event.__all__,
+__all__ = ["Case", "Interval", "describe", *runs.__all__, *design.__all__, *arm.__all__, *vehicle.__all__,
+           *pendulums.__all__, *pwa.__all__, *aperiodic.__all__, *agents.__all__, *vehicle_ct.__all__,
+           *chen_allgower.__all__, *compliant.__all__, *compliant_event.__all__,
            "Ch4Example", "Ch4Parameters", "make_team",
            "readings_ch02"]

@@ -478,7 +478,8 @@ def _bounds(p: ChenAllgowerParameters, P: np.ndarray, Q: np.ndarray, alpha_E: fl
     cb = certified_max_norm(grad, xl, xh, ratio=1.01, max_boxes=4000)
     L_F_cf = 2 * float(np.linalg.eigvalsh(Q).max()) * math.sqrt(2) * p.x_max
     out["L_F"] = ConstantBound("L_F", cb.lower, cb.upper, L_F_cf,
-                               "||dF/dx|| = ||2Qx|| on X (interval arithmetic; closed form 2 lambda_max(Q) max_X ||x||)")
+                               "||dF/dx|| = ||2Qx|| on X (interval arithmetic; "
+                               "closed form 2 lambda_max(Q) max_X ||x||)")
     # E = x'Px on {x'Px <= alpha_E}: sup ||2Px|| = 2 sqrt(alpha_E lambda_max(P)) (closed form, attained)
     lam, V = np.linalg.eigh(P)
     v = V[:, -1] * math.sqrt(alpha_E / lam[-1])

@@ -27,7 +27,6 @@ is used; its reach, 2 m, covers ``p_desired`` (1.916 m from the base).
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any, Callable

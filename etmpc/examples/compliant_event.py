@@ -34,8 +34,8 @@ from ..control.gradient import GradientMPC
 from ..triggering.base import as_rule
 from .compliant import CompliantExample, ForceRun
 
-__all__ = ["EventCompliantExample", "EventForceRun", "EventGradientLaw", "TradeoffRow", "event_example", "force_metrics",
-           "tradeoff"]
+__all__ = ["EventCompliantExample", "EventForceRun", "EventGradientLaw", "TradeoffRow", "event_example",
+           "force_metrics", "tradeoff"]
 
 OPEN_LOOP = "open loop"
 

@@ -31,8 +31,8 @@ from ..triggering import PeriodicTrigger
 from ..triggering.continuous_self import ContinuousSelfTrigger, MeasuredErrorTrigger
 from ._params import ANY_SEED, assembles, normalise, parameter, parameters
 
-__all__ = ["VEHICLE_CT_SCHEMES", "ConstantCheck", "DipolarCheck", "VehicleCT", "VehicleCTParameters", "current", "make_vehicle_ct",
-           "split_by_scheme", "unicycle_ct", "vehicle_ct_all_metrics", "vehicle_ct_metrics"]
+__all__ = ["VEHICLE_CT_SCHEMES", "ConstantCheck", "DipolarCheck", "VehicleCT", "VehicleCTParameters", "current",
+           "make_vehicle_ct", "split_by_scheme", "unicycle_ct", "vehicle_ct_all_metrics", "vehicle_ct_metrics"]
 
 _PRINTED = "printed, Section 7.4"
 _CH03 = "chosen here, as Chapter 3's vehicle (Section 3.6.2, etmpc.examples.vehicle)"
@@ -100,7 +100,8 @@ class VehicleCTParameters:
     T: float = parameter(30.0, "Simulated time [s].",
                          "chosen here: at v_bar = 2 m/s the 44.5 m take 22 s at least")
     substeps: int = parameter(2, "RK4 steps per period beta in the OCP.",
-                              "chosen here: the OCP's flow agrees with solve_ivp to 1e-8 m over T_p (checked at 3 states)")
+                              "chosen here: the OCP's flow agrees with solve_ivp to 1e-8 m over T_p "
+                              "(checked at 3 states)")
     max_iter: int = parameter(200, "IPOPT iteration limit.", "chosen here")
     seed: int = parameter(0, "Seed of the representative runs.", ANY_SEED)
 

@@ -88,7 +88,7 @@ def plot_agent_triggers(result, *, scheme: str, ids: Sequence | None = None) -> 
     agents = _agents(result)
     ids = list(agents) if ids is None else list(ids)
     fig, axes = plt.subplots(len(ids), 1, figsize=(6.4, 1.6 * len(ids) + 0.6), sharex=True, squeeze=False)
-    for n, (i, ax) in enumerate(zip(ids, axes[:, 0])):
+    for _n, (i, ax) in enumerate(zip(ids, axes[:, 0])):
         r = agents[i]
         k = np.arange(r.triggered.size)
         _stem(ax, k, r.triggered.astype(float), _colour(list(agents).index(i)), f"agent {i}")

@@ -14,7 +14,6 @@ from __future__ import annotations
 from typing import Sequence
 
 import matplotlib.pyplot as plt
-import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter, ScalarFormatter
 
@@ -90,8 +89,9 @@ def plot_savings_by_chapter(rows: Sequence[SavingsRow], *, ncols: int = 2, title
         index = {id(p): i for i, p in enumerate(pts)}
         lo = min(p.cost_ratio[1] for p in pts)
         hi = max(p.cost_ratio[2] for p in pts)
-        _draw(ax, pts, lambda p: cmap(index[id(p)] % 10), lambda p: _MARKERS[index[id(p)] % len(_MARKERS)],
-              lambda p: f"{index[id(p)] + 1}: {_short(p.scheme + ' | ' + p.example)}", log=hi / lo > 3.0)
+        _draw(ax, pts, lambda p, index=index: cmap(index[id(p)] % 10),
+              lambda p, index=index: _MARKERS[index[id(p)] % len(_MARKERS)],
+              lambda p, index=index: f"{index[id(p)] + 1}: {_short(p.scheme + ' | ' + p.example)}", log=hi / lo > 3.0)
         ax.set_title(f"Chapter {ch}", fontsize=9)
         ax.legend(fontsize=6, loc="best")
         ax.xaxis.label.set_size(8)

@@ -30,4 +30,5 @@ from .agents import *  # noqa: F401,F403
 from .continuous import *  # noqa: F401,F403
 from .grid import *  # noqa: F401,F403
 
-__all__ = [*result.__all__, *discrete.__all__, *disturbances.__all__, *agents.__all__, *continuous.__all__, *grid.__all__]
+__all__ = [*result.__all__, *discrete.__all__, *disturbances.__all__, *agents.__all__, *continuous.__all__,
+           *grid.__all__]

@@ -58,5 +58,7 @@ from .continuous_event import *  # noqa: F401,F403
 from .force_event import *  # noqa: F401,F403
 from .base import *  # noqa: F401,F403
 
-__all__ = [*periodic.__all__, *event.__all__, *self_triggered.__all__, *cost_decrease.__all__, *corrected.__all__, *distributed.__all__, *cooperative_event.__all__, *continuous_self.__all__, *continuous_event.__all__, *force_event.__all__,
+__all__ = [*periodic.__all__, *event.__all__, *self_triggered.__all__, *cost_decrease.__all__, *corrected.__all__,
+           *distributed.__all__, *cooperative_event.__all__, *continuous_self.__all__, *continuous_event.__all__,
+           *force_event.__all__,
            *base.__all__]

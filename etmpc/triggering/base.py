@@ -102,10 +102,11 @@ def as_rule(rule: Any, name: str = "rule") -> TriggerRule:
     >>> from etmpc.triggering import PeriodicTrigger
     >>> as_rule(PeriodicTrigger(2)).period
     2
-    >>> as_rule(lambda x: x)
+    >>> as_rule(lambda x: x)  # doctest: +NORMALIZE_WHITESPACE
     Traceback (most recent call last):
     ...
-    TypeError: rule must follow the TriggerRule protocol (methods update(x_i, plan) and check(state, j, x, e, tau), see etmpc.triggering); got function without update, check
+    TypeError: rule must follow the TriggerRule protocol (methods update(x_i, plan) and check(state, j, x, e, tau),
+        see etmpc.triggering); got function without update, check
     """
     missing = [m for m in ("update", "check") if not callable(getattr(rule, m, None))]
     if missing:

@@ -106,7 +106,8 @@ class CorrectedTrigger:
         threshold = self._bound(j, state["sum"]) / self.C1[j]
         violated = value > 0 or (state["prev"] is not None and value > state["prev"])
         state["prev"] = value
-        if plan.gains is not None and step < plan.gains.shape[0] and np.linalg.norm(plan.gains[step], 2) * err > self.gamma_u:
+        if (plan.gains is not None and step < plan.gains.shape[0]
+                and np.linalg.norm(plan.gains[step], 2) * err > self.gamma_u):
             violated = True
         if self.check_active_set and plan.sensitivity is not None and step < plan.inputs.shape[0]:
             changes = plan.sensitivity.stages[step].active_set_change(-np.asarray(e, dtype=float))

@@ -22,7 +22,7 @@ notebook prints its ``to_text()`` and records its ``verdict()``.
 """
 
 from . import hypotheses, mu_pattern
-from ._data import PrintedData, data_misprints, printed_data
+from ._data import PrintedData, data_misprints, printed_data  # noqa: F401 - in __all__ (ruff cannot see into sorted())
 from .hypotheses import *  # noqa: F401,F403
 from .mu_pattern import *  # noqa: F401,F403
 

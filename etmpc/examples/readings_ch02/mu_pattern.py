@@ -108,7 +108,10 @@ class Pattern:
     diverged: bool
 
     def every(self, n: int) -> bool:
-        """Whether the run is sampled periodically every ``n`` steps: two or more complete gaps, all ``n``, no divergence."""
+        """Whether the run is sampled periodically every ``n`` steps.
+
+        Two or more complete gaps, all ``n``, and no divergence.
+        """
         return not self.diverged and len(self.gaps) >= 2 and all(g == n for g in self.gaps)
 
     def __str__(self) -> str:
