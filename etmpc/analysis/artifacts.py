@@ -640,21 +640,23 @@ def seed_summaries(table: pd.DataFrame, by: str, *, together: bool = True) -> di
     dict
         ``{value: SeedSummary}``.
     """
-    from .seeds import SeedRun, SeedSummary
+    from .seeds import SeedRun, SeedSummary, failure_kind
     from .sweep import _layout
 
     names, metrics = _layout(table)
     if names != [by]:
         raise ValueError(f"by must be the table's only parameter, got by={by!r} for the parameters {names}")
-    first_failure: dict[int, str] = {}
+    first_failure: dict[int, tuple[str, str]] = {}
     for value, seed, failure in zip(table[by], table["seed"], table["failure"]):
         if failure and int(seed) not in first_failure:
-            first_failure[int(seed)] = f"{value}: {failure}"
+            kind = failure_kind(failure)
+            first_failure[int(seed)] = (f"{value}: {failure}", f"{value}: {kind}" if kind else "")
     out: dict[Any, list] = {}
     for rec in table.to_dict("records"):
         s, failure = int(rec["seed"]), str(rec["failure"])
+        kind = failure_kind(failure)
         values = {m: rec[m] for m in metrics if not (isinstance(rec[m], float) and math.isnan(rec[m]))}
         if not failure and together and s in first_failure:
-            failure = first_failure[s]
-        out.setdefault(rec[by], []).append(SeedRun(s, values, failure))
+            failure, kind = first_failure[s]
+        out.setdefault(rec[by], []).append(SeedRun(s, values, failure, kind))
     return {k: SeedSummary(tuple(v)) for k, v in out.items()}

@@ -185,6 +185,24 @@ def _failure_kind(exc: BaseException) -> str:
     return type(exc).__name__ + (f" ({status})" if status else "")
 
 
+_KIND = re.compile(r"^([A-Za-z_]\w*(?: \((?:[^()]|\([^()]*\))*\))?)(?:: |$)")
+
+
+def failure_kind(failure: str) -> str:
+    """The kind of a stored failure string (as :func:`failure_reason` made it): ``"<class> (<status>)"``,
+    or ``""`` for a reason of ``failed_if`` (which is its own kind), for tables that keep only the string.
+
+    Examples
+    --------
+    >>> failure_kind("SolveError (event: infeasible): NMPC OCP not solved at x = [1.0], k = 3")
+    'SolveError (event: infeasible)'
+    >>> failure_kind("left X (periodic and event)"), failure_kind("")
+    ('', '')
+    """
+    m = _KIND.match(failure or "")
+    return m.group(1) if m else ""
+
+
 def failure_reason(exc: BaseException) -> tuple[str, str]:
     """``(failure, kind)`` of a run that raised ``exc``: ``"<kind>: <first line of the message>"`` and
     ``"<class> (<status>)"`` (the message is left out when empty or the same as the status).

@@ -9,11 +9,18 @@ the code), and ``make test`` re-runs a few of its runs (:func:`spot_check`,
 Each ``run`` here is a module-level function (workers import it by name) that
 calls the example's own functions: no copy of their logic.
 
-==================  ====================================================  =======================================
-name                the sweep                                             page
-==================  ====================================================  =======================================
-``ch07_schemes``    Section 7.4: the four schemes over perturbed seeds    ``ch07_self_triggered_nonholonomic``
-==================  ====================================================  =======================================
+===================  ====================================================  =======================================
+name                 the sweep                                             page
+===================  ====================================================  =======================================
+``ch03_arm_seeds``   Example 1 (arm): periodic and event runs per seed     ``ch03_event_based_nmpc_discrete_time``
+``ch03_vehicle``     Example 2 (vehicle): the same, perturbed              ``ch03_event_based_nmpc_discrete_time``
+``ch03_pwa_seeds``   Section 3.5 (PWA): the same, perturbed                ``ch03_event_based_nmpc_discrete_time``
+``ch07_schemes``     Section 7.4: the four schemes over perturbed seeds    ``ch07_self_triggered_nonholonomic``
+===================  ====================================================  =======================================
+
+A page whose reader changed a parameter (overrides of the example, another
+number of seeds) does not read the file: :func:`sweep_summaries` computes that
+sweep live, with the same code.
 """
 
 from __future__ import annotations
@@ -23,11 +30,43 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..analysis.artifacts import SpotCheckReport, SweepArtifact, SweepSpec, check_sweep, read_sweep
+from ..analysis.artifacts import SpotCheckReport, SweepArtifact, SweepSpec, check_sweep, read_sweep, seed_summaries
 from ..errors import SolveError
+from . import runs as _runs
 from .vehicle_ct import VEHICLE_CT_SCHEMES, vehicle_ct_metrics
 
-__all__ = ["SWEEPS", "ch07_scheme_run", "left_X", "load_sweep", "spot_check"]
+__all__ = ["SWEEPS", "ch03_arm_run", "ch03_pwa_run", "ch03_vehicle_run", "ch07_scheme_run", "left_X", "load_sweep",
+           "spot_check", "sweep_summaries"]
+
+
+def _perturbed(name: str, seed: int, overrides: tuple, **case: Any) -> dict:
+    """:func:`~etmpc.examples.runs.perturbed_metrics` of example ``name`` at one seed."""
+    return _runs.perturbed_metrics(seed, name, overrides=tuple(overrides), **case)
+
+
+def ch03_arm_run(case: str, seed: int, overrides: tuple = ()) -> dict:
+    """Example 1 of Chapter 3 (the arm), one seed: the periodic and the event-triggered run
+    (:func:`~etmpc.examples.runs.perturbed_metrics`). ``case``: ``"gamma_312/2"`` (half the largest
+    disturbance (3.12) allows, tightened OCP) or ``"gamma = 1e-3"`` (not tightened)."""
+    ex = _runs.example("arm", **dict(overrides))
+    cases = {"gamma_312/2": dict(gamma=ex.gamma_max / 2, tightened=True), "gamma = 1e-3": dict(gamma=1e-3)}
+    if case not in cases:
+        raise ValueError(f"case must be one of {list(cases)}, got {case!r}")
+    return _perturbed("arm", seed, overrides, **cases[case])
+
+
+def ch03_vehicle_run(case: str, seed: int, overrides: tuple = ()) -> dict:
+    """Example 2 of Chapter 3 (the vehicle), one seed, ``case = "perturbed"`` (``w_step`` per step)."""
+    if case != "perturbed":
+        raise ValueError(f"case must be 'perturbed', got {case!r}")
+    return _perturbed("vehicle", seed, overrides, gamma=_runs.example("vehicle", **dict(overrides)).w_step)
+
+
+def ch03_pwa_run(case: str, seed: int, overrides: tuple = ()) -> dict:
+    """Section 3.5 (the PWA system), one seed, ``case = "perturbed"`` (``|w_i| <= w_max``)."""
+    if case != "perturbed":
+        raise ValueError(f"case must be 'perturbed', got {case!r}")
+    return _perturbed("pwa", seed, overrides, gamma=_runs.example("pwa", **dict(overrides)).params.w_max)
 
 
 def ch07_scheme_run(scheme: str, seed: int) -> dict:
@@ -46,8 +85,20 @@ def left_X(metrics: Mapping[str, Any]) -> str | None:
     return "left X" if metrics["margin"] < 0 else None
 
 
+_PERTURBED = ("event solves", "periodic solves", "cost ratio", "margin", "event margin", "periodic margin",
+              "final distance", "tail distance")
+
 SWEEPS: dict[str, SweepSpec] = {
     spec.name: spec for spec in (
+        SweepSpec("ch03_arm_seeds", ch03_arm_run, {"case": ["gamma_312/2", "gamma = 1e-3"]}, seeds=20,
+                  headline={"case": "gamma_312/2"}, metrics=_PERTURBED, failed_if=_runs.left_X,
+                  page="book/ch03_event_based_nmpc_discrete_time.ipynb"),
+        SweepSpec("ch03_vehicle", ch03_vehicle_run, {"case": ["perturbed"]}, seeds=20,
+                  headline={"case": "perturbed"}, metrics=_PERTURBED, failed_if=_runs.left_X,
+                  page="book/ch03_event_based_nmpc_discrete_time.ipynb"),
+        SweepSpec("ch03_pwa_seeds", ch03_pwa_run, {"case": ["perturbed"]}, seeds=20,
+                  headline={"case": "perturbed"}, metrics=_PERTURBED, failed_if=_runs.left_X,
+                  page="book/ch03_event_based_nmpc_discrete_time.ipynb"),
         SweepSpec("ch07_schemes", ch07_scheme_run, {"scheme": list(VEHICLE_CT_SCHEMES)}, seeds=3,
                   headline={"scheme": "self-triggered"},
                   metrics=("solves", "cost", "final distance", "margin", "fallbacks"), failed_if=left_X,
@@ -55,6 +106,19 @@ SWEEPS: dict[str, SweepSpec] = {
     )
 }
 """The book's sweeps, by name (the file name under ``book/results/sweeps``)."""
+
+from . import sweeps_ch04, sweeps_ch05, sweeps_ch06, sweeps_ch08  # noqa: E402 - after the specs of this module
+
+
+
+def _register(specs: tuple) -> None:
+    for spec in specs:
+        if spec.name in SWEEPS:
+            raise ValueError(f"two sweeps named {spec.name!r}")
+        SWEEPS[spec.name] = spec
+
+
+_register((*sweeps_ch04.SPECS, *sweeps_ch05.SPECS, *sweeps_ch06.SPECS, *sweeps_ch08.SPECS))
 
 
 def _registered(name: str | SweepSpec) -> SweepSpec:
@@ -79,6 +143,39 @@ def load_sweep(name: str | SweepSpec, folder: str | os.PathLike[str] | None = No
         No file, or one computed with other code: run ``make sweeps``.
     """
     return read_sweep(_registered(name), folder)
+
+
+def sweep_summaries(name: str | SweepSpec, by: str, *, seeds: int | None = None, overrides: tuple = (),
+                    together: bool = False, n_jobs: int | None = None) -> dict:
+    """The sweep ``name`` as one :class:`~etmpc.analysis.SeedSummary` per value of ``by``.
+
+    From the file (:func:`load_sweep`, checked against the code) when the page
+    asks for the registered sweep: no ``overrides`` of the example and ``seeds``
+    the registered count (``None``: the registered seeds). Otherwise (a reader
+    changed a parameter and reruns the page) the sweep is computed here, live,
+    by the same ``run`` with ``overrides=...``, on ``n_jobs`` worker processes.
+
+    Parameters
+    ----------
+    by : str
+        The sweep's parameter (e.g. ``"case"``).
+    together : bool
+        See :func:`~etmpc.analysis.artifacts.seed_summaries` (``False``: the
+        values are independent runs, a failure counts only where it happened).
+    """
+    spec = _registered(name)
+    overrides = tuple(overrides)
+    seed_list = spec.seeds if seeds is None else tuple(range(int(seeds)))
+    if not overrides and seed_list == spec.seeds:
+        table = load_sweep(spec).table
+    else:
+        import functools
+
+        from ..analysis import run_sweep
+
+        run = functools.partial(spec.run, overrides=overrides) if overrides else spec.run
+        table = run_sweep(run, spec.grid_dict, list(seed_list), failed_if=spec.failed_if, n_jobs=n_jobs)
+    return seed_summaries(table, by, together=together)
 
 
 def spot_check(name: str | SweepSpec, n: int = 3, seed: int = 0,
