@@ -114,7 +114,48 @@ class NotebookExecTable(SphinxDirective):
                        (4, 1, 2, 2), classes=("ledger-table", "ledger-summary"))]
 
 
+def _sweep_files(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.glob("*.json") if not p.name.startswith("_"))
+
+
+class SweepTable(SphinxDirective):
+    """Every sweep file of ``book/results/sweeps`` (``make sweeps``): runs, failures, wall time, where it ran;
+    then the wall times of ``make reproduce`` (``_reproduce.json``), one row per backend and worker count."""
+
+    has_content = False
+
+    def run(self):
+        folder = Path(self.env.srcdir) / "book" / "results" / "sweeps"
+        rows, total = [], 0.0
+        for path in _sweep_files(folder):
+            self.env.note_dependency(str(path))
+            data = json.loads(path.read_text(encoding="utf-8"))
+            content, vol = data["content"], data["volatile"]
+            records = content["records"]
+            failed = sum(1 for r in records if r["failure"])
+            wall = float(vol.get("wall_time_s", 0.0))
+            total += wall
+            kernels = sorted({b.get("architecture", "?") for b in vol.get("machine", {}).get("blas", [])})
+            where = f"{vol.get('backend', '?')}, {vol.get('n_jobs') or 'all'} workers"
+            rows.append((content["name"], str(len(records)), str(failed), f"{wall:.0f}", where,
+                         ", ".join(kernels), str(vol.get("git_commit") or "")[:10]))
+        rows.append(("all sweeps", str(sum(int(r[1]) for r in rows)), "", f"{total:.0f}", "", "", ""))
+        out = [_table(("sweep", "runs", "failed", "wall time (s)", "computed on", "BLAS kernel", "at commit"),
+                      rows, (3, 1, 1, 1, 2, 2, 2), classes=("ledger-table", "ledger-summary"))]
+        rep = folder / "_reproduce.json"
+        if rep.is_file():
+            self.env.note_dependency(str(rep))
+            runs = json.loads(rep.read_text(encoding="utf-8")).get("runs", {})
+            rrows = [(key, f"{float(r['total_wall_time_s']):.0f}", str(r.get("finished", "")),
+                      str(r.get("git_commit") or "")[:10]) for key, r in sorted(runs.items())]
+            if rrows:
+                out.append(_table(("make reproduce", "sweeps' wall time (s)", "finished", "at commit"), rrows,
+                                  (3, 2, 3, 2), classes=("ledger-table", "ledger-summary")))
+        return out
+
+
 def setup(app: Sphinx):
     app.connect("doctree-read", _add_exec_line)
     app.add_directive("notebook-exec-table", NotebookExecTable)
+    app.add_directive("sweep-table", SweepTable)
     return {"version": "0.1", "parallel_read_safe": True, "parallel_write_safe": True}

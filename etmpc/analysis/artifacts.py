@@ -60,8 +60,8 @@ if TYPE_CHECKING:
     from distributed import Client
 
 __all__ = ["SpotCheck", "SpotCheckReport", "StaleSweepError", "SweepArtifact", "SweepSpec", "check_sweep",
-           "compute_sweep", "etmpc_source_hash", "read_sweep", "seed_summaries", "sweep_code_hash", "sweeps_dir",
-           "write_artifact"]
+           "compute_sweep", "etmpc_source_hash", "read_sweep", "seed_summaries", "spec_summaries", "sweep_code_hash",
+           "sweeps_dir", "write_artifact"]
 
 FORMAT = 1
 """The version of the file layout (``content["format"]``)."""
@@ -660,3 +660,35 @@ def seed_summaries(table: pd.DataFrame, by: str, *, together: bool = True) -> di
             failure, kind = first_failure[s]
         out.setdefault(rec[by], []).append(SeedRun(s, values, failure, kind))
     return {k: SeedSummary(tuple(v)) for k, v in out.items()}
+
+
+def spec_summaries(spec: SweepSpec, by: str, *, seeds: int | None = None, overrides: tuple = (),
+                   together: bool = False, n_jobs: int | None = None) -> dict[Any, Any]:
+    """The sweep ``spec`` as one :class:`~etmpc.analysis.SeedSummary` per value of ``by``.
+
+    From its file (:func:`read_sweep`, checked against the code) when the page
+    asks for the declared sweep: no ``overrides`` of the example and ``seeds``
+    the declared count (``None``: the declared seeds). Otherwise (a reader
+    changed a parameter and reruns the page) the sweep is computed here, live,
+    by the same ``run`` with ``overrides=...``, on ``n_jobs`` worker processes.
+
+    Parameters
+    ----------
+    by : str
+        The sweep's parameter (e.g. ``"case"``).
+    together : bool
+        See :func:`seed_summaries` (``False``: the values are independent runs,
+        a failure counts only where it happened).
+    """
+    overrides = tuple(overrides)
+    seed_list = spec.seeds if seeds is None else tuple(range(positive_int("seeds", seeds)))
+    if not overrides and seed_list == spec.seeds:
+        table = read_sweep(spec).table
+    else:
+        import functools
+
+        from .sweep import run_sweep
+
+        run = functools.partial(spec.run, overrides=overrides) if overrides else spec.run
+        table = run_sweep(run, spec.grid_dict, list(seed_list), failed_if=spec.failed_if, n_jobs=n_jobs)
+    return seed_summaries(table, by, together=together)

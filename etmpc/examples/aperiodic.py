@@ -132,12 +132,20 @@ class AperiodicExample:
                                 self.params.gamma_u, sign=sign, states=states)
 
     def controller(self, correct: bool) -> CorrectedMPC:
-        """Algorithm 3's controller (``correct=True``) or the same plans open loop (Chapter 3)."""
+        """Algorithm 3's controller (``correct=True``) or the same plans open loop (Chapter 3).
+
+        Every controller starts cold (``mpc.reset()``): the NMPC it shares with the
+        example warm-starts from its last solution, so without the reset a closed
+        loop's last bits would depend on the loops run before it in the same
+        process, which a worker's share of a sweep decides.
+        """
+        self.mpc.reset()
         return CorrectedMPC(self.mpc, correct=correct)
 
     def run(self, correct: bool, *, seed: int | None = None, gamma: float | None = None,
             rule: Any = None, steps: int | None = None) -> ClosedLoopResult:
-        """One closed loop from ``x0`` with ``w`` uniform in the ball of radius ``gamma``."""
+        """One closed loop from ``x0`` with ``w`` uniform in the ball of radius ``gamma`` (cold, see
+        :meth:`controller`)."""
         p = self.params
         g = p.gamma if gamma is None else gamma
         return simulate(self.step, self.controller(correct), self.rule() if rule is None else rule, self.x0,

@@ -18,6 +18,11 @@ name                 the sweep                                             page
 ``ch07_schemes``     Section 7.4: the four schemes over perturbed seeds    ``ch07_self_triggered_nonholonomic``
 ===================  ====================================================  =======================================
 
+and, declared in ``sweeps_chNN`` (merged here): ``ch04_readings``, ``ch04_savings``
+(:mod:`~etmpc.examples.sweeps_ch04`), ``ch05_seeds``, ``ch05_gamma_sigma``
+(:mod:`~etmpc.examples.sweeps_ch05`), ``ch06_schemes`` (:mod:`~etmpc.examples.sweeps_ch06`),
+``ch08_readings``, ``ch08_savings`` (:mod:`~etmpc.examples.sweeps_ch08`).
+
 A page whose reader changed a parameter (overrides of the example, another
 number of seeds) does not read the file: :func:`sweep_summaries` computes that
 sweep live, with the same code.
@@ -30,7 +35,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..analysis.artifacts import SpotCheckReport, SweepArtifact, SweepSpec, check_sweep, read_sweep, seed_summaries
+from ..analysis.artifacts import SpotCheckReport, SweepArtifact, SweepSpec, check_sweep, read_sweep, spec_summaries
 from ..errors import SolveError
 from . import runs as _runs
 from .vehicle_ct import VEHICLE_CT_SCHEMES, vehicle_ct_metrics
@@ -147,35 +152,11 @@ def load_sweep(name: str | SweepSpec, folder: str | os.PathLike[str] | None = No
 
 def sweep_summaries(name: str | SweepSpec, by: str, *, seeds: int | None = None, overrides: tuple = (),
                     together: bool = False, n_jobs: int | None = None) -> dict:
-    """The sweep ``name`` as one :class:`~etmpc.analysis.SeedSummary` per value of ``by``.
-
-    From the file (:func:`load_sweep`, checked against the code) when the page
-    asks for the registered sweep: no ``overrides`` of the example and ``seeds``
-    the registered count (``None``: the registered seeds). Otherwise (a reader
-    changed a parameter and reruns the page) the sweep is computed here, live,
-    by the same ``run`` with ``overrides=...``, on ``n_jobs`` worker processes.
-
-    Parameters
-    ----------
-    by : str
-        The sweep's parameter (e.g. ``"case"``).
-    together : bool
-        See :func:`~etmpc.analysis.artifacts.seed_summaries` (``False``: the
-        values are independent runs, a failure counts only where it happened).
-    """
-    spec = _registered(name)
-    overrides = tuple(overrides)
-    seed_list = spec.seeds if seeds is None else tuple(range(int(seeds)))
-    if not overrides and seed_list == spec.seeds:
-        table = load_sweep(spec).table
-    else:
-        import functools
-
-        from ..analysis import run_sweep
-
-        run = functools.partial(spec.run, overrides=overrides) if overrides else spec.run
-        table = run_sweep(run, spec.grid_dict, list(seed_list), failed_if=spec.failed_if, n_jobs=n_jobs)
-    return seed_summaries(table, by, together=together)
+    """The book's sweep ``name`` as one :class:`~etmpc.analysis.SeedSummary` per value of ``by``:
+    :func:`~etmpc.analysis.artifacts.spec_summaries` of ``SWEEPS[name]`` (from the file, or computed live
+    when a reader changed the example's parameters or the seed count)."""
+    return spec_summaries(_registered(name), by, seeds=seeds, overrides=overrides, together=together,
+                          n_jobs=n_jobs)
 
 
 def spot_check(name: str | SweepSpec, n: int = 3, seed: int = 0,
