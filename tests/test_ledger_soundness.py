@@ -409,29 +409,77 @@ def test_raw_html_in_a_claim_is_text_on_the_page(tmp_path):
     assert r"\(a &lt; b\)" in page     # math is kept
 
 
-def test_the_committed_ledger_page_is_unchanged_but_for_escaping(tmp_path):
-    """The rendered entries of the committed ledger: the same HTML with the directive as it was (git HEAD)."""
-    import subprocess
+def test_the_committed_ledger_page_shows_every_evidence_kind(tmp_path):
+    """Issue 22: each row says what kind of evidence its check is; inputs and identities are not counted."""
+    src = tmp_path / "src"
+    (src / "ext").mkdir(parents=True)
+    (src / "ext" / "ledger_table_page.py").write_text((EXT / "ledger_table.py").read_text(encoding="utf-8"),
+                                                       encoding="utf-8")
+    shutil.copytree(LEDGER_DIR, src / "book" / "ledger", ignore=shutil.ignore_patterns(".*"))
+    (src / "conf.py").write_text(
+        f"import sys\nsys.path.insert(0, {str(src / 'ext')!r})\n"
+        "extensions = ['myst_parser', 'ledger_table_page']\nsmartquotes = False\n"
+        "myst_enable_extensions = ['amsmath', 'colon_fence', 'dollarmath', 'deflist', 'substitution']\n"
+        "exclude_patterns = ['_build', 'book', 'ext']\n", encoding="utf-8")
+    (src / "index.md").write_text("# Ledger\n\n```{ledger-table}\n```\n", encoding="utf-8")
+    code_, err = _build(src)
+    assert code_ == 0, err
+    html = (src / "_build" / "index.html").read_text(encoding="utf-8")
+    rows = sum(len(json.loads(f.read_text())) for f in LEDGER_DIR.glob("ch*.json"))
+    assert html.count("<em>evidence: </em>") == rows
+    for label in ("entries counted", "not counted: inputs", "not counted: identities",
+                  "evidence kind not declared yet"):
+        assert label in html
 
-    try:
-        old = subprocess.run(["git", "-C", str(REPO), "show", "HEAD:book/_ext/ledger_table.py"], capture_output=True,
-                             text=True, check=True, timeout=30).stdout
-    except (OSError, subprocess.SubprocessError):
-        pytest.skip("not a git checkout")
-    pages = {}
-    for name, code in (("old", old), ("new", (EXT / "ledger_table.py").read_text(encoding="utf-8"))):
-        src = tmp_path / name
-        (src / "ext").mkdir(parents=True)
-        (src / "ext" / f"ledger_table_{name}.py").write_text(code, encoding="utf-8")
-        shutil.copytree(LEDGER_DIR, src / "book" / "ledger", ignore=shutil.ignore_patterns(".*"))
-        (src / "conf.py").write_text(
-            f"import sys\nsys.path.insert(0, {str(src / 'ext')!r})\n"
-            f"extensions = ['myst_parser', 'ledger_table_{name}']\nsmartquotes = False\n"
-            "myst_enable_extensions = ['amsmath', 'colon_fence', 'dollarmath', 'deflist', 'substitution']\n"
-            "exclude_patterns = ['_build', 'book', 'ext']\n", encoding="utf-8")
-        (src / "index.md").write_text("# Ledger\n\n```{ledger-table}\n```\n", encoding="utf-8")
-        code_, err = _build(src)
-        assert code_ == 0, err
-        html = (src / "_build" / "index.html").read_text(encoding="utf-8")
-        pages[name] = html[html.index("<table"):html.rindex("</table>")]
-    assert pages["new"] == pages["old"]
+
+def test_last_bit_differences_write_the_same_bytes(tmp_path):
+    """Issue 21: a chance or value that differs in its last bits between CPUs gives the same file."""
+    texts = []
+    for k, chance in enumerate((0.04317532339500026, 0.04317532339500088)):
+        folder = _ledger(tmp_path / str(k))
+        led = Ledger(9, folder)
+        led.record("ch09.x", ours=0.2934 + k * 2e-17)
+        led.record("ch09.y", ours="every step", verdict=readings_verdict(
+            numeric=False, literal_hit=False, hits=0, chance=chance, evidence="e"))
+        texts.append(led.write().read_text())
+        assert validate_ledger(folder, require_check=True)[1] == []
+    assert texts[0] == texts[1]
+
+
+THESIS_03 = "- id: ch03.x\n  chapter: 3\n  claim: c\n  source: s\n  thesis: 0.2934\n"
+
+
+def test_a_row_of_a_declaring_chapter_needs_an_evidence_kind(tmp_path):
+    """Issue 22: every check declares its kind (chapters 1-3 now; 4-10 are pending)."""
+    (tmp_path / "thesis").mkdir()
+    (tmp_path / "thesis" / "ch03.yaml").write_text(THESIS_03)
+    led = Ledger(3, tmp_path)
+    with pytest.raises(ValueError, match="pass evidence_kind="):
+        led.record("ch03.x", ours=0.2934)
+    with pytest.raises(ValueError, match="evidence_kind must be one of"):
+        led.record("ch03.x", ours=0.2934, evidence_kind="hunch")
+    led.record("ch03.x", ours=0.2934, evidence_kind="derivation")
+    path = led.write()
+    assert json.loads(path.read_text())[0]["check"]["evidence_kind"] == "derivation"
+    assert validate_ledger(tmp_path, require_check=True)[1] == []
+    _rewrite(path, lambda rows: rows[0]["check"].pop("evidence_kind"))
+    assert any("declares no evidence_kind" in p for p in _problems(tmp_path))
+
+
+@pytest.mark.parametrize("kind", ["input", "identity"])
+def test_reproduced_needs_a_check_that_could_have_failed(tmp_path, kind):
+    (tmp_path / "thesis").mkdir()
+    (tmp_path / "thesis" / "ch03.yaml").write_text(THESIS_03)
+    led = Ledger(3, tmp_path)
+    with pytest.raises(ValueError, match="needs a check that could have failed"):
+        led.record("ch03.x", ours=0.2934, evidence_kind=kind)
+    led.record("ch03.x", ours=0.2934, evidence_kind="derivation")
+    path = led.write()
+    _rewrite(path, lambda rows: rows[0]["check"].update(evidence_kind=kind))
+    assert any("needs a check that could have failed" in p for p in _problems(tmp_path))
+
+
+def test_the_committed_chapters_1_to_3_declare_every_kind():
+    for ch in (1, 2, 3):
+        rows = json.loads((LEDGER_DIR / f"ch{ch:02d}.json").read_text())
+        assert all(r["check"].get("evidence_kind") for r in rows), ch

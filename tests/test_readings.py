@@ -26,11 +26,14 @@ def test_scalar_misprints_are_systematic():
 def test_matrix_misprints():
     v = matrix_misprints(np.eye(2))
     assert "identity read as ones" in v and np.array_equal(v["as printed"], np.eye(2))
-    w = matrix_misprints([[1.0, 2.0], [0.0, 3.0]])
+    w = matrix_misprints([[1.0, 2.0], [0.0, 3.0]], structure=False)
     assert np.array_equal(w["transposed"], [[1.0, 0.0], [2.0, 3.0]])
     assert np.array_equal(w["entry (1, 0): zero read for a one"], [[1.0, 2.0], [1.0, 3.0]])
     assert np.array_equal(w["entry (0, 1): minus sign lost or gained"], [[1.0, -2.0], [0.0, 3.0]])
-    assert len(matrix_misprints(np.eye(2), entries=False)) == 2   # as printed + ones (transpose is equal)
+    # as printed + ones (transpose is equal)
+    assert len(matrix_misprints(np.eye(2), entries=False, structure=False)) == 2
+    # + the antidiagonal (rows exchanged) and the sign of either row (equal variants kept once)
+    assert len(matrix_misprints(np.eye(2), entries=False)) == 5
 
 
 def _square(x, root):
@@ -107,3 +110,51 @@ def test_bad_arguments():
         Axis("a", [("x", 1), ("x", 2)])
     with pytest.raises(ValueError, match="probability"):
         explore_readings(lambda a: 1, [Axis("a", {"x": 1})], "c", matches=bool, p_single=2.0)
+
+
+def test_matrix_misprints_include_misread_layouts():
+    v = matrix_misprints(np.array([[1.0, 2.0], [3.0, 4.0]]), entries=False)
+    assert v["rows exchanged"].tolist() == [[3.0, 4.0], [1.0, 2.0]]
+    assert v["columns exchanged"].tolist() == [[2.0, 1.0], [4.0, 3.0]]
+    assert v["sign of row 2"].tolist() == [[1.0, 2.0], [-3.0, -4.0]]
+    assert v["sign of the off-diagonal pair (0, 1)"].tolist() == [[1.0, -2.0], [-3.0, 4.0]]
+    assert v["off-diagonal entries lost"].tolist() == [[1.0, 0.0], [0.0, 4.0]]
+    assert "rows exchanged" not in matrix_misprints(np.eye(2) * 3, entries=False, structure=False)
+
+
+def _grid(a, b, c):
+    """a changes the value, b only together with a = 'a2', c never."""
+    return 1.0 + a + (b if a == 2.0 else 0.0) + 0 * c
+
+
+AXES = (Axis("a", {"a0": 0.0, "a1": 1.0, "a2": 2.0}), Axis("b", {"b0": 0.0, "b1": 0.5}),
+        Axis("c", {"c0": 0.0, "c1": 1.0}))
+
+
+def test_departure_counts_partition_the_grid_with_their_own_chance():
+    rep = explore_readings(_grid, AXES, "3.5")
+    rows = {r.departures: r for r in rep.by_departures}
+    assert sum(r.tried for r in rows.values()) == len(rep.readings) == 12
+    assert [rows[k].tried for k in (0, 1, 2, 3)] == [1, 4, 5, 2]
+    assert rows[2].hits == 1 and rows[3].hits == 1 and rows[0].hits == 0   # 3.5 = a2 + b1 (+ c1)
+    assert all(r.chance is not None and r.chance >= 0 for r in rows.values())
+    assert "departures" in rep.departures_text()
+
+
+def test_axis_effects_find_the_inert_axis_and_the_interaction():
+    rep = explore_readings(_grid, AXES, "3.5")
+    eff = {e.axis: e for e in rep.effects}
+    assert rep.inert_axes == ("c",)
+    assert eff["a"].alone == 3 and eff["a"].changed == eff["a"].lines == 4
+    # b changes nothing one at a time (a at its literal 0) but does where a = 2
+    assert eff["b"].alone == 1 and eff["b"].changed == 2 and eff["b"].lines == 6
+    assert "changes nothing" in rep.effects_text()
+
+
+def test_a_failed_reading_is_an_outcome_of_its_own_for_the_effects():
+    def f(a, b, c):
+        if b == 0.5:
+            raise ValueError("no loop")
+        return 1.0 + 0 * a + 0 * c
+    rep = explore_readings(f, AXES, "1")
+    assert dict((e.axis, e.inert) for e in rep.effects) == {"a": True, "b": False, "c": True}

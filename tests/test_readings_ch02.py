@@ -67,7 +67,7 @@ def test_mu_formulas_agree_with_theory():
 
 def test_explore_mu_on_the_printed_data():
     rep = rd.explore_mu(MU_PRINTED, data={"as printed": rd.printed_data()})
-    assert len(rep.readings) == len(rd.MU_FORMULAS) * 4 * 2 * 2 * 2
+    assert len(rep.readings) == len(rd.MU_FORMULAS) * 4 * 4 * 2 * 2   # norm, eigenvalue, P, sign
     assert rep.literal.value == pytest.approx(theory.event_threshold(GAINS, EX.sigma, "printed"))
     # the reading with the root (all else literal) is our mu
     root = [r for r in rep.readings
@@ -82,6 +82,17 @@ def test_explore_mu_on_the_printed_data():
     assert v.status == "differs" and "no reading reproduces 0.2934" in v.evidence
     # the flipped gain makes A + BK unstable: (2.14) has no solution, counted as failed
     assert rep.failed and all(dict(r.choice)["sign"].startswith("flipped") for r in rep.failed)
+
+
+def test_the_pair_that_reproduces_mu_is_in_the_grid():
+    """Issue 22: R = 0.01 I (ones read as identity) with the largest eigenvalue of Q~ gives 0.2934."""
+    rep = rd.explore_mu(MU_PRINTED)
+    best = rep.best
+    assert best.departures(rep.axes) == (("data", "R: ones read as identity"), ("eigenvalue", "max of Q~ (2.42)"))
+    assert round(best.value, 4) == 0.2934
+    pairs = {r.departures: r for r in rep.by_departures}[2]
+    assert pairs.hits == 1 and pairs.chance < rep.chance
+    assert rep.verdict().status == ("reading-dependent" if rep.chance < rep.chance_threshold else "differs")
 
 
 def test_failure_causes_counts_without_numbers():

@@ -229,16 +229,28 @@ class LedgerTable(SphinxDirective):
         return docs
 
     @staticmethod
-    def _summary_table(entries) -> nodes.table:
-        """Counts by status (rows, each status in its colour) per chapter (columns) and in all."""
-        chapters = sorted({e["chapter"] for e in entries})
+    def _summary_table(all_entries) -> nodes.table:
+        """Counts by status (rows, each status in its colour) per chapter (columns) and in all.
+
+        Entries whose check is an ``input`` (a value typed from the thesis) or an
+        ``identity`` (holds by construction) are not counted: they are listed in
+        rows of their own, below the counts.
+        """
+        chapters = sorted({e["chapter"] for e in all_entries})
+        kind = lambda e: (e.get("check") or {}).get("evidence_kind")  # noqa: E731
+        entries = [e for e in all_entries if kind(e) not in ("input", "identity")]
         used = [s for s in STATUSES if any(e["status"] == s for e in entries)]
         rows = []
         for s in used:
             rows.append([[_status(s)], *[str(sum(e["status"] == s and e["chapter"] == ch for e in entries))
                                          for ch in chapters], str(sum(e["status"] == s for e in entries))])
-        rows.append(["entries", *[str(sum(e["chapter"] == ch for e in entries)) for ch in chapters],
+        rows.append(["entries counted", *[str(sum(e["chapter"] == ch for e in entries)) for ch in chapters],
                      str(len(entries))])
+        for label, test in (("not counted: inputs", lambda e: kind(e) == "input"),
+                            ("not counted: identities", lambda e: kind(e) == "identity"),
+                            ("evidence kind not declared yet", lambda e: kind(e) is None)):
+            rows.append([label, *[str(sum(test(e) and e["chapter"] == ch for e in all_entries)) for ch in chapters],
+                         str(sum(test(e) for e in all_entries))])
         header = ["status", *[f"Ch. {ch}" for ch in chapters], "all"]
         return _table(header, rows, (4, *[1] * len(chapters), 1), classes=("ledger-table", "ledger-summary"))
 
@@ -282,7 +294,11 @@ class LedgerTable(SphinxDirective):
             head += nodes.Text(" — ")
             head += nodes.emphasis("", "", *self._myst(e["source"]))
             status = _status(e["status"])
-            note = [nodes.paragraph(text=e["note"])] if e["note"] else []
+            ev_kind = (e.get("check") or {}).get("evidence_kind")
+            kind_para = nodes.paragraph()
+            kind_para += nodes.emphasis(text="evidence: ")
+            kind_para += nodes.Text(ev_kind if ev_kind else "kind not declared yet")
+            note = [kind_para] + ([nodes.paragraph(text=e["note"])] if e["note"] else [])
             reading = e.get("reading")
             if reading:
                 para = nodes.paragraph()

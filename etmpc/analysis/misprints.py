@@ -6,7 +6,10 @@ generate the plausible variants (a lost or gained minus sign, a lost or doubled
 digit, a lost or moved decimal point, transposed digits; a transposed matrix, an
 identity read as a matrix of ones and back, a zero read for a one), each
 labelled, so that :func:`etmpc.analysis.explore_readings` can try them as an
-axis of readings.
+axis of readings. Misreadings of a matrix's layout (rows or columns exchanged,
+the sign of a row, a column or a symmetric pair, off-diagonal entries lost) are
+generated too: a matrix typeset in a PDF can lose its structure as well as its
+characters.
 """
 
 from __future__ import annotations
@@ -76,14 +79,53 @@ def _entry_text(value: float) -> str:
     return text[:-1] if text.endswith(".") else text
 
 
-def matrix_misprints(M, *, entries: bool = True) -> dict[str, np.ndarray]:
+def _structure_misprints(A: np.ndarray) -> dict[str, np.ndarray]:
+    """Misreadings of a matrix's layout: two adjacent rows or columns exchanged, both
+    orders reversed, the sign of one row, column or symmetric off-diagonal pair, and
+    (square) the off-diagonal entries lost."""
+    out: dict[str, np.ndarray] = {}
+    r, c = A.shape
+    for i in range(r - 1):
+        B = A.copy()
+        B[[i, i + 1], :] = B[[i + 1, i], :]
+        out["rows exchanged" if r == 2 else f"rows {i + 1} and {i + 2} exchanged"] = B
+    for j in range(c - 1):
+        B = A.copy()
+        B[:, [j, j + 1]] = B[:, [j + 1, j]]
+        out["columns exchanged" if c == 2 else f"columns {j + 1} and {j + 2} exchanged"] = B
+    if r > 1 and c > 1:
+        out["rows and columns reversed"] = A[::-1, ::-1].copy()
+    for i in range(r if r > 1 else 0):
+        B = A.copy()
+        B[i, :] *= -1
+        out[f"sign of row {i + 1}"] = B
+    for j in range(c if c > 1 else 0):
+        B = A.copy()
+        B[:, j] *= -1
+        out[f"sign of column {j + 1}"] = B
+    if r == c and r > 1:
+        for i in range(r):
+            for j in range(i + 1, c):
+                B = A.copy()
+                B[i, j] *= -1
+                B[j, i] *= -1
+                out[f"sign of the off-diagonal pair ({i}, {j})"] = B
+        out["off-diagonal entries lost"] = np.diag(np.diag(A))
+    return out
+
+
+def matrix_misprints(M, *, entries: bool = True, structure: bool = True) -> dict[str, np.ndarray]:
     """Extraction-error variants of a printed matrix, generated systematically.
 
     The variants: the matrix as printed; transposed; an identity read as a
     matrix of ones and a matrix of ones read as an identity (where the matrix is
-    one of those); and, with ``entries=True``, every variant of
+    one of those); with ``structure=True``, misreadings of its layout (two
+    adjacent rows or columns exchanged, both orders reversed, the sign of one
+    row, one column or one symmetric off-diagonal pair, the off-diagonal entries
+    lost); and, with ``entries=True``, every variant of
     :func:`scalar_misprints` applied to one entry at a time (a zero entry also
     read as a 1, a lost character being the likeliest way to print 0).
+    Variants equal to an earlier one are kept once, under the earlier label.
 
     Examples
     --------
@@ -104,6 +146,9 @@ def matrix_misprints(M, *, entries: bool = True) -> dict[str, np.ndarray]:
             add("identity read as ones", np.ones_like(A))
         if np.array_equal(A, np.ones_like(A)):
             add("ones read as identity", np.eye(A.shape[0]))
+    if structure:
+        for label, B in _structure_misprints(A).items():
+            add(label, B)
     if entries:
         for idx in np.ndindex(A.shape):
             variants = scalar_misprints(_entry_text(A[idx]))

@@ -42,7 +42,8 @@ import numpy as np
 from ..errors import RUN_FAILURES, is_run_failure
 from ..ledger import Printed, Verdict, readings_verdict
 
-__all__ = ["DISTINCT_RTOL", "Axis", "Reading", "ReadingsReport", "distinct_values", "explore_readings"]
+__all__ = ["DISTINCT_RTOL", "Axis", "AxisEffect", "DepartureCount", "Reading", "ReadingsReport", "distinct_values",
+           "explore_readings"]
 
 
 @dataclass(frozen=True)
@@ -115,6 +116,57 @@ class Reading:
 
 
 @dataclass(frozen=True)
+class DepartureCount:
+    """The readings that depart from the text in exactly ``departures`` places.
+
+    ``chance`` is the expected number of chance hits among them alone (the
+    module docstring's estimate over their distinct values), or None where it
+    is unknown.
+    """
+
+    departures: int
+    tried: int
+    failed: int
+    distinct: int
+    hits: int
+    chance: float | None
+
+
+@dataclass(frozen=True)
+class AxisEffect:
+    """How much one axis of the grid changes the outcome.
+
+    Attributes
+    ----------
+    axis : str
+    options : int
+        Options on the axis.
+    alone : int
+        Distinct outcomes (a failure counts as one) when only this axis varies,
+        every other at its literal reading (one at a time).
+    lines : int
+        Lines of the grid along this axis (one per choice of the other axes).
+    changed : int
+        Lines along which the outcome changes (to :data:`DISTINCT_RTOL`).
+    """
+
+    axis: str
+    options: int
+    alone: int
+    lines: int
+    changed: int
+
+    @property
+    def inert(self) -> bool:
+        """The axis changes the outcome nowhere in the grid."""
+        return self.changed == 0
+
+    @property
+    def fraction(self) -> float:
+        return self.changed / self.lines if self.lines else 0.0
+
+
+@dataclass(frozen=True)
 class ReadingsReport:
     """What :func:`explore_readings` found.
 
@@ -127,13 +179,19 @@ class ReadingsReport:
     readings : tuple of Reading
         Every grid point, in grid order (the literal reading first).
     n_distinct : int
-        Distinct values among the readings (rounded to 10 significant digits).
+        Distinct values among the readings (to :data:`DISTINCT_RTOL`).
     chance : float or None
         Expected number of hits from chance alone (see the module docstring).
     numeric : bool
         Whether the claim is a number.
     chance_threshold : float
         Chance below which a non-literal hit is evidence.
+    by_departures : tuple of DepartureCount
+        The readings by number of departures from the text (0 is the literal
+        reading; 2 are the pairs), each with its own chance estimate.
+    effects : tuple of AxisEffect
+        Each axis's effect on the outcome: one at a time, and over the grid
+        (an axis that changes nothing is reported as such).
     """
 
     claim: str
@@ -144,6 +202,8 @@ class ReadingsReport:
     chance: float | None
     numeric: bool
     chance_threshold: float = 0.1
+    by_departures: tuple = ()
+    effects: tuple = ()
 
     @property
     def literal(self) -> Reading:
@@ -210,6 +270,28 @@ class ReadingsReport:
                                 chance=self.chance, chance_threshold=self.chance_threshold, evidence=evidence,
                                 reading=reading)
 
+    def departures_text(self) -> str:
+        """A table by number of departures from the text: tries, hits, chance alone."""
+        lines = [f"{'departures':>10} {'readings':>9} {'failed':>7} {'distinct':>9} {'hits':>5} {'chance':>8}"]
+        for row in self.by_departures:
+            chance = "n/a" if row.chance is None else f"{row.chance:.2g}"
+            lines.append(f"{row.departures:>10} {row.tried:>9} {row.failed:>7} {row.distinct:>9} "
+                         f"{row.hits:>5} {chance:>8}")
+        return "\n".join(lines)
+
+    def effects_text(self) -> str:
+        """A table per axis: distinct outcomes one at a time, lines of the grid it changes."""
+        lines = [f"{'axis':<12} {'options':>7} {'alone':>6} {'changes':>16}  effect"]
+        for e in self.effects:
+            lines.append(f"{e.axis:<12} {e.options:>7} {e.alone:>6} {e.changed:>7} of {e.lines:<6}  "
+                         f"{'changes nothing' if e.inert else f'{e.fraction:.0%} of lines'}")
+        return "\n".join(lines)
+
+    @property
+    def inert_axes(self) -> tuple[str, ...]:
+        """The axes that change the outcome nowhere in the grid."""
+        return tuple(e.axis for e in self.effects if e.inert)
+
     def to_text(self, top: int = 6) -> str:
         """A compact table: the literal reading, then the closest ``top`` readings."""
         rows = [self.literal] + [r for r in self.closest(top) if r is not self.literal]
@@ -268,6 +350,39 @@ def distinct_values(values: Sequence[float], rtol: float = DISTINCT_RTOL) -> lis
     if any(math.isnan(v) for v in vals):
         out.append(float("nan"))
     return out
+
+
+def _cluster_ids(values: Sequence[float], rtol: float = DISTINCT_RTOL) -> list[int]:
+    """The cluster of :func:`distinct_values` each value belongs to (NaN and each infinity apart)."""
+    order = sorted(range(len(values)), key=lambda i: (not math.isfinite(values[i]), values[i]
+                                                      if not math.isnan(values[i]) else 0.0))
+    ids = [0] * len(values)
+    cluster, prev = -1, math.nan
+    for i in order:
+        v = float(values[i])
+        if math.isnan(v):
+            ids[i] = -2
+            continue
+        if not math.isfinite(v):
+            ids[i] = -3 if v > 0 else -4
+            continue
+        if cluster < 0 or v - prev > rtol * max(abs(v), abs(prev)):
+            cluster += 1
+        ids[i] = cluster
+        prev = v
+    return ids
+
+
+def _axis_effects(axes: Sequence[Axis], outcome: list[int]) -> tuple[AxisEffect, ...]:
+    """:class:`AxisEffect` of every axis, from the outcome ids of the grid (in product order)."""
+    grid = np.asarray(outcome).reshape([len(a.options) for a in axes])
+    effects = []
+    for k, axis in enumerate(axes):
+        lines = np.moveaxis(grid, k, -1).reshape(-1, len(axis.options))
+        changed = int(np.sum(np.any(lines != lines[:, :1], axis=1)))
+        alone = len(set(grid[tuple(slice(None) if j == k else 0 for j in range(len(axes)))].tolist()))
+        effects.append(AxisEffect(axis.name, len(axis.options), alone, lines.shape[0], changed))
+    return tuple(effects)
 
 
 def _chance_numeric(values: list[float], printed: Printed) -> float:
@@ -365,10 +480,30 @@ def explore_readings(
     values = [r.value for r in readings if not r.error]
     if not values:
         raise RuntimeError(f"every reading failed (a bug in evaluate?); the first: {readings[0].error}")
+
+    def distinct_and_chance(vals: list) -> tuple[int, float | None]:
+        if not vals:
+            return 0, (0.0 if numeric or p_single is not None else None)
+        if numeric:
+            distinct = distinct_values([float(v) for v in vals])
+            return len(distinct), _chance_numeric(distinct, printed)
+        n = len({repr(v) for v in vals})
+        return n, (None if p_single is None else p_single * n)
+
+    n_distinct, chance = distinct_and_chance(values)
+    by_k: dict[int, list[Reading]] = {}
+    for r in readings:
+        by_k.setdefault(len(r.departures(axes)), []).append(r)
+    counts = []
+    for k in sorted(by_k):
+        rs = by_k[k]
+        d, c = distinct_and_chance([r.value for r in rs if not r.error])
+        counts.append(DepartureCount(k, len(rs), sum(bool(r.error) for r in rs), d, sum(r.hit for r in rs), c))
     if numeric:
-        distinct = distinct_values(values)
-        chance = _chance_numeric(distinct, printed)
+        ids = _cluster_ids([float(r.value) if not r.error else math.nan for r in readings])
+        outcome = [i if not r.error else -1 for i, r in zip(ids, readings)]
     else:
-        distinct = {repr(v) for v in values}
-        chance = None if p_single is None else p_single * len(distinct)
-    return ReadingsReport(claim, text, axes, tuple(readings), len(distinct), chance, numeric, chance_threshold)
+        keys: dict[str, int] = {}
+        outcome = [keys.setdefault(repr(r.value), len(keys)) if not r.error else -1 for r in readings]
+    return ReadingsReport(claim, text, axes, tuple(readings), n_distinct, chance, numeric, chance_threshold,
+                          tuple(counts), _axis_effects(axes, outcome))

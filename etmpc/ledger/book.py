@@ -9,8 +9,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .files import _atomic_write, _dumps, _id_problem, _thesis_json, find_ledger_dir, load_thesis_entries
-from .verdicts import STATUSES, Printed, Verdict, compare_number, not_given
+from .files import (EVIDENCE_KINDS_PENDING, _atomic_write, _dumps, _id_problem, _thesis_json, find_ledger_dir,
+                    load_thesis_entries)
+from .verdicts import EVIDENCE_KINDS, STATUSES, Printed, Verdict, compare_number, evidence_kind_problem, not_given
 
 __all__ = ["Ledger", "LedgerEntry"]
 
@@ -99,6 +100,7 @@ class Ledger:
         source: str | None = None,
         replace: bool = False,
         status: str | None = None,
+        evidence_kind: str | None = None,
     ) -> LedgerEntry:
         """Record what the book computed for one entry; the status comes from ``verdict``.
 
@@ -125,6 +127,14 @@ class Ledger:
         status : None
             Refused: a status is computed from a ``verdict``, never typed (kept in
             the signature so that an old call fails with this explanation).
+        evidence_kind : str
+            What kind of evidence the check is, one of :data:`EVIDENCE_KINDS`:
+            ``input`` (a value typed from the thesis), ``identity`` (holds by
+            construction), ``derivation``, ``sample-in-hypothesis`` or
+            ``experiment``. Stored in the check. Required, except in the chapters of
+            :data:`~etmpc.ledger.files.EVIDENCE_KINDS_PENDING`. A ``reproduced``,
+            ``differs`` or ``reading-dependent`` status needs a kind that could have
+            failed (:data:`COUNTED_EVIDENCE`).
 
         Returns
         -------
@@ -166,12 +176,21 @@ class Ledger:
             verdict = verdict or not_given("")
             if verdict.status != "not-given-in-thesis":
                 raise ValueError(f"{id!r}: a result with no thesis value has status 'not-given-in-thesis'")
+        check = dict(verdict.check)
+        if evidence_kind is not None:
+            problem = evidence_kind_problem(evidence_kind, verdict.status)
+            if problem:
+                raise ValueError(f"{id!r}: {problem}")
+            check["evidence_kind"] = evidence_kind
+        elif self.chapter not in EVIDENCE_KINDS_PENDING:
+            raise ValueError(f"{id!r}: pass evidence_kind=, one of {', '.join(EVIDENCE_KINDS)} (what kind of "
+                             "evidence the check is)")
         _check_json(id, ours)
         text = " ".join(p for p in (note.strip(), verdict.evidence.strip()) if p)
         if verdict.status != "reproduced" and not text:
             raise ValueError(f"{id!r}: status {verdict.status!r} needs a note saying what was checked")
         entry = LedgerEntry(id, self.chapter, claim, source, _thesis_json(thesis), ours, verdict.status, text,
-                            verdict.reading, verdict.check)
+                            verdict.reading, check)
         self._entries[id] = entry
         return entry
 

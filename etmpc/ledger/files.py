@@ -17,10 +17,11 @@ from typing import Any
 import yaml
 from yaml.constructor import ConstructorError
 
-from .verdicts import STATUSES, Printed, compare_number, status_of
+from .verdicts import STATUSES, Printed, compare_number, evidence_kind_problem, status_of
 
-__all__ = ["ENTRY_KEYS", "ID_PATTERN", "OPTIONAL_KEYS", "THESIS_DIR", "THESIS_KEYS", "find_ledger_dir",
-           "load_thesis_entries", "thesis_files", "validate_ledger"]
+__all__ = ["ENTRY_KEYS", "EVIDENCE_KINDS_PENDING", "FILE_DIGITS", "ID_PATTERN", "OPTIONAL_KEYS", "THESIS_DIR",
+           "THESIS_KEYS", "find_ledger_dir", "load_thesis_entries", "stable_floats", "thesis_files",
+           "validate_ledger"]
 
 ENTRY_KEYS = ("id", "chapter", "claim", "source", "thesis", "ours", "status", "note")
 """The keys of every row of ``chNN.json``."""
@@ -279,8 +280,36 @@ def _atomic_write(path: Path, text: str) -> None:
         raise
 
 
+#: Chapters whose rows do not declare an evidence kind yet: their re-examinations
+#: (issues 23 and 24) declare them. Every other chapter's rows must.
+EVIDENCE_KINDS_PENDING = frozenset(range(4, 11))
+
+#: Significant digits a float keeps in a ledger or results file. The last bits of a
+#: float differ between CPUs and thread counts (issue 21); twelve digits are far more
+#: than any claim needs and far fewer than the ~16 where machines disagree.
+FILE_DIGITS = 12
+
+
+def stable_floats(obj: Any, digits: int = FILE_DIGITS) -> Any:
+    """``obj`` with every float rounded to ``digits`` significant digits (recursively).
+
+    Rounding is idempotent, so a file written from rounded values re-reads and
+    re-writes to the same bytes.
+
+    >>> stable_floats({"a": [0.04317532339500088, 2, True, "x"]})
+    {'a': [0.043175323395, 2, True, 'x']}
+    """
+    if isinstance(obj, float):
+        return float(f"{obj:.{digits}g}") if math.isfinite(obj) else obj
+    if isinstance(obj, dict):
+        return {k: stable_floats(v, digits) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [stable_floats(v, digits) for v in obj]
+    return obj
+
+
 def _dumps(rows: list[dict]) -> str:
-    return json.dumps(rows, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
+    return json.dumps(stable_floats(rows), indent=1, sort_keys=True, ensure_ascii=False) + "\n"
 
 
 def validate_ledger(ledger_dir: str | os.PathLike[str] | None = None, *,
@@ -481,6 +510,13 @@ def _status_problems(e: dict, spec: dict | None, require_check: bool) -> list[st
     if derived != status:
         out.append(f"status {status!r} does not follow from the recorded check, which gives {derived!r} "
                    "(statuses are computed: record a verdict, do not type a status)")
+    if "evidence_kind" in check:
+        problem = evidence_kind_problem(check["evidence_kind"], status)
+        if problem:
+            out.append(f"check: {problem}")
+    elif e["chapter"] not in EVIDENCE_KINDS_PENDING:
+        out.append("check: declares no evidence_kind (input, identity, derivation, sample-in-hypothesis or "
+                   "experiment): record it with evidence_kind=")
     if check["kind"] == "number" and check["printed"] != e["thesis"]:
         out.append(f"check: compared with {check['printed']!r}, not with the thesis value {e['thesis']!r}")
     reading = e.get("reading")

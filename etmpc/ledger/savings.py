@@ -26,7 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .files import _atomic_write, find_ledger_dir, thesis_files
+from .files import _atomic_write, find_ledger_dir, stable_floats, thesis_files
 
 __all__ = ["SAVINGS_KEYS", "Savings", "SavingsPoint", "SavingsRow", "load_savings", "results_dir", "savings_points",
            "validate_savings"]
@@ -211,7 +211,8 @@ class Savings:
             d = asdict(r)
             d["cpu_time"] = None   # wall-clock numbers would make the file differ on every run
             rows.append(d)
-        _atomic_write(self.path, json.dumps(rows, indent=1, sort_keys=True, ensure_ascii=False) + "\n")
+        _atomic_write(self.path, json.dumps(stable_floats(rows), indent=1, sort_keys=True,
+                                             ensure_ascii=False) + "\n")
         return self.path
 
 

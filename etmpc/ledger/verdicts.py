@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CHECK_KINDS", "STATUSES", "STATUS_MEANINGS", "Printed", "Verdict", "claim", "compare_number",
-           "conditional", "exact", "not_given", "readings_verdict", "status_of"]
+__all__ = ["CHECK_KINDS", "COUNTED_EVIDENCE", "EVIDENCE_KINDS", "STATUSES", "STATUS_MEANINGS", "Printed", "Verdict",
+           "claim", "compare_number", "conditional", "evidence_kind_problem", "exact", "not_given", "readings_verdict",
+           "status_of"]
 
 STATUS_MEANINGS = {
     "reproduced": "our value agrees with the printed one at its printed precision (or the stated tolerance)",
@@ -70,6 +71,40 @@ class Printed(float):
 
     def __repr__(self) -> str:
         return f"Printed({self.text!r})"
+
+
+EVIDENCE_KINDS = {
+    "input": "a value typed from the thesis: an input of the book, never 'reproduced', not counted",
+    "identity": "holds by construction or by algebra whatever the thesis says: shown, not counted as evidence",
+    "derivation": "a printed formula or constant against our derivation or a direct computation from the stated "
+                  "assumptions: it could have failed",
+    "sample-in-hypothesis": "samples drawn only where the statement's hypotheses hold (samples outside them are "
+                            "reported apart, never as failures of the statement)",
+    "experiment": "a closed-loop run (or many)",
+}
+"""What kind of evidence a recorded check is (``check["evidence_kind"]``)."""
+
+COUNTED_EVIDENCE = ("derivation", "sample-in-hypothesis", "experiment")
+"""The kinds that could have failed: only they can make a status ``reproduced``, ``differs`` or
+``reading-dependent``, and only entries of these kinds are counted in the ledger's summary."""
+
+_NEEDS_EVIDENCE = ("reproduced", "differs", "reading-dependent")
+
+
+def evidence_kind_problem(kind: Any, status: str) -> str | None:
+    """Why an evidence kind cannot stand with a status, or None.
+
+    >>> evidence_kind_problem("identity", "reproduced")  # doctest: +ELLIPSIS
+    "status 'reproduced' needs a check that could have failed; a check of kind 'identity' cannot (..."
+    >>> evidence_kind_problem("experiment", "reproduced") is None
+    True
+    """
+    if kind not in EVIDENCE_KINDS:
+        return f"evidence_kind must be one of {', '.join(EVIDENCE_KINDS)}, got {kind!r}"
+    if status in _NEEDS_EVIDENCE and kind not in COUNTED_EVIDENCE:
+        return (f"status {status!r} needs a check that could have failed; a check of kind {kind!r} cannot "
+                f"({EVIDENCE_KINDS[kind]})")
+    return None
 
 
 _BUILDER = object()

@@ -42,16 +42,22 @@ MU_FORMULAS: dict[str, Callable[[float, float, float, float], float]] = {
 }
 
 _NORMS = {"2 (induced)": 2, "Frobenius": "fro", "1": 1, "inf": np.inf}
-_LAMBDAS = {"of Q~ (2.42)": "Q~", "of the LQR weight Q": "Q"}
+#: The eigenvalue of (2.16): which matrix (``Q~`` of (2.42) or the LQR weight ``Q``)
+#: and which extreme. The printed subscript is "min"; "max" is the eigenvalue
+#: choice read the other way (a subscript misread, or the bound of alpha_2).
+_LAMBDAS = {"min of Q~ (2.42)": ("Q~", "min"), "min of the LQR weight Q": ("Q", "min"),
+            "max of Q~ (2.42)": ("Q~", "max"), "max of the LQR weight Q": ("Q", "max")}
 _PS = {"DARE (below (2.41))": "dare", "Lyapunov (2.14) with the LQR weight Q": "lyap"}
 _SIGNS = {"u = Kx, K = -(R+B'PB)^-1 B'PA": 1, "flipped (the u = -Kx gain)": -1}
 
 
 def _mu(loops: _Loops, data: str, formula: str = "(2.16) as printed, exponent -1", norm: Any = 2,
-        lam: str = "Q~", P: str = "dare", sign: int = 1) -> float:
+        lam: tuple = ("Q~", "min"), P: str = "dare", sign: int = 1) -> float:
     lp = loops.loop(data, sign)
     PP = lp.P if P == "dare" else loops.lyapunov_P(data, sign)
-    lam_value = float(np.linalg.eigvalsh(lp.Q_tilde if lam == "Q~" else lp.data.Q).min())
+    which, extreme = lam
+    eig = np.linalg.eigvalsh(lp.Q_tilde if which == "Q~" else lp.data.Q)
+    lam_value = float(eig.min() if extreme == "min" else eig.max())
     BK = lp.data.B @ lp.K
     M = float(np.linalg.norm(lp.Acl.T @ PP @ BK, norm))
     N = float(np.linalg.norm(BK.T @ PP @ BK, norm))
@@ -68,11 +74,14 @@ def mu_of(data: PrintedData | None = None, formula: str = "(2.16) as printed, ex
 
 
 def explore_mu(printed: Any, *, data: dict[str, PrintedData] | None = None) -> ReadingsReport:
-    """Readings of ``mu = 0.2934``: data (one misprint) x formula x norm x lambda_min x P x gain sign.
+    """Readings of ``mu = 0.2934``: data (one misprint) x formula x norm x eigenvalue x P x gain sign.
 
     The literal reading: the printed data, (2.16) as printed, the induced 2-norm,
     ``lambda_min(Q~)`` of (2.42), the DARE ``P`` (the text uses it in
-    ``V = x'Px``) and the printed gain sign. A reading whose loop cannot be
+    ``V = x'Px``) and the printed gain sign. The data axis holds one extraction
+    error of one field (:func:`data_misprints`: characters and layout), so a
+    reading departs from the text in at most one place of the data and in any
+    number of places of the formula. A reading whose loop cannot be
     formed (no stabilising DARE solution, ``Q`` indefinite, ``sigma`` outside
     (0, 1), ``lambda_min <= 0``) is counted as failed.
     """
@@ -80,10 +89,10 @@ def explore_mu(printed: Any, *, data: dict[str, PrintedData] | None = None) -> R
     loops = _Loops(data)
     axes = (Axis("data", {k: k for k in data}),
             Axis("formula", {k: k for k in MU_FORMULAS}),
-            Axis("norm", _NORMS), Axis("lambda_min", _LAMBDAS), Axis("P", _PS), Axis("sign", _SIGNS))
+            Axis("norm", _NORMS), Axis("eigenvalue", _LAMBDAS), Axis("P", _PS), Axis("sign", _SIGNS))
 
-    def evaluate(data, formula, norm, lambda_min, P, sign):
-        return _mu(loops, data, formula, norm, lambda_min, P, sign)
+    def evaluate(data, formula, norm, eigenvalue, P, sign):
+        return _mu(loops, data, formula, norm, eigenvalue, P, sign)
 
     return explore_readings(evaluate, axes, printed, claim="mu of (2.16) for (2.40), sigma = 0.98")
 
