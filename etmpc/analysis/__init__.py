@@ -14,6 +14,7 @@ from . import checks
 from . import checks_ch05
 from . import lti_checks
 from . import misprints
+from . import robust
 from . import readings
 from . import bounds
 from . import seeds
@@ -32,6 +33,7 @@ from .checks_ch05 import *  # noqa: F401,F403
 from .lti_checks import *  # noqa: F401,F403
 from .misprints import *  # noqa: F401,F403
 from .readings import *  # noqa: F401,F403
+from .robust import *  # noqa: F401,F403
 from .bounds import *  # noqa: F401,F403
 from .seeds import *  # noqa: F401,F403
 from .sweep import *  # noqa: F401,F403
@@ -51,6 +53,7 @@ __all__ = [
     *lti_checks.__all__,
     *misprints.__all__,
     *readings.__all__,
+    *robust.__all__,
     *bounds.__all__,
     *seeds.__all__,
     *sweep.__all__,

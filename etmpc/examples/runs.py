@@ -33,7 +33,7 @@ from ._common import Case
 from .design import event_and_periodic
 
 __all__ = ["ReadingRuns", "RunSummary", "example", "far_near_rates", "finished_runs", "first_unit_interval",
-           "left_X", "perturbed_metrics", "reading_runs", "solve_fraction"]
+           "left_X", "perturbed_metrics", "reading_runs", "run_summary", "solve_fraction"]
 
 #: A constraint margin below ``-MARGIN_TOL`` counts as leaving ``X`` (solver accuracy).
 MARGIN_TOL = 1e-9
@@ -146,16 +146,22 @@ class RunSummary:
     margin: float
 
 
+def run_summary(name: str, overrides: tuple, config: tuple, seed: int | None, steps: int | None) -> RunSummary:
+    """The event-triggered run of example ``name`` under one reading's effective parameters ``config``
+    (``ex.reading_config(...)``); a failure raises."""
+    ex = example(name, **dict(overrides))
+    c = dict(config)
+    extra = {"L_f": c["L_f"]} if c.get("tightened") else {}
+    r = ex.run(ex.event_rule(**dict(c["rule"])), Case(c["gamma"], tightened=c["tightened"]), steps=steps,
+               seed=seed, **extra)
+    return RunSummary(r.steps, int(r.n_evaluations), tuple(int(k) for k in r.trigger_instants),
+                      tuple(float(d) for d in ex.distance(r)), float(ex.constraint_margin(r)))
+
+
 def _summary(name: str, overrides: tuple, config: tuple, seed: int | None, steps: int | None) -> RunSummary | str:
     """One reading's event-triggered run (in a worker); a failure comes back as its message."""
     try:
-        ex = example(name, **dict(overrides))
-        c = dict(config)
-        extra = {"L_f": c["L_f"]} if c.get("tightened") else {}
-        r = ex.run(ex.event_rule(**dict(c["rule"])), Case(c["gamma"], tightened=c["tightened"]), steps=steps,
-                   seed=seed, **extra)
-        return RunSummary(r.steps, int(r.n_evaluations), tuple(int(k) for k in r.trigger_instants),
-                          tuple(float(d) for d in ex.distance(r)), float(ex.constraint_margin(r)))
+        return run_summary(name, overrides, config, seed, steps)
     except RUN_FAILURES as exc:   # a failed reading is reported, not dropped; a bug is raised
         if not is_run_failure(exc):
             raise

@@ -112,7 +112,7 @@ SWEEPS: dict[str, SweepSpec] = {
 }
 """The book's sweeps, by name (the file name under ``book/results/sweeps``)."""
 
-from . import sweeps_ch04, sweeps_ch05, sweeps_ch06, sweeps_ch08  # noqa: E402 - after the specs of this module
+from . import sweeps_ch01, sweeps_ch02, sweeps_ch03, sweeps_ch04, sweeps_ch05, sweeps_ch06, sweeps_ch08  # noqa: E402 - after the specs
 
 
 
@@ -123,7 +123,8 @@ def _register(specs: tuple) -> None:
         SWEEPS[spec.name] = spec
 
 
-_register((*sweeps_ch04.SPECS, *sweeps_ch05.SPECS, *sweeps_ch06.SPECS, *sweeps_ch08.SPECS))
+_register((*sweeps_ch01.SPECS, *sweeps_ch02.SPECS, *sweeps_ch03.SPECS, *sweeps_ch04.SPECS, *sweeps_ch05.SPECS,
+           *sweeps_ch06.SPECS, *sweeps_ch08.SPECS))
 
 
 def _registered(name: str | SweepSpec) -> SweepSpec:

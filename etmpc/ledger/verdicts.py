@@ -18,7 +18,7 @@ import numpy as np
 
 __all__ = ["CHECK_KINDS", "COUNTED_EVIDENCE", "EVIDENCE_KINDS", "STATUSES", "STATUS_MEANINGS", "Printed", "Verdict",
            "claim", "compare_number", "conditional", "evidence_kind_problem", "exact", "not_given", "readings_verdict",
-           "status_of"]
+           "robust_claim", "status_of"]
 
 STATUS_MEANINGS = {
     "reproduced": "our value agrees with the printed one at its printed precision (or the stated tolerance)",
@@ -30,6 +30,8 @@ STATUS_MEANINGS = {
     "hypothesis-not-met": "a conditional statement whose hypothesis the example does not meet "
                           "(not a mismatch of the thesis)",
     "not-given-in-thesis": "a value the thesis uses but does not print; the note says what was chosen",
+    "depends-on-choices": "a closed-loop verdict that holds for some of the book's declared choices and readings "
+                          "and not for others; the note gives the fraction and the choice that decides it",
 }
 
 
@@ -88,7 +90,7 @@ COUNTED_EVIDENCE = ("derivation", "sample-in-hypothesis", "experiment")
 """The kinds that could have failed: only they can make a status ``reproduced``, ``differs`` or
 ``reading-dependent``, and only entries of these kinds are counted in the ledger's summary."""
 
-_NEEDS_EVIDENCE = ("reproduced", "differs", "reading-dependent")
+_NEEDS_EVIDENCE = ("reproduced", "differs", "reading-dependent", "depends-on-choices")
 
 
 def evidence_kind_problem(kind: Any, status: str) -> str | None:
@@ -110,7 +112,7 @@ def evidence_kind_problem(kind: Any, status: str) -> str | None:
 _BUILDER = object()
 """Module-private token: only the builders below construct a :class:`Verdict`."""
 
-CHECK_KINDS = ("number", "claim", "exact", "conditional", "not-given", "readings")
+CHECK_KINDS = ("number", "claim", "exact", "conditional", "not-given", "readings", "robust")
 """The kinds of check a :class:`Verdict` records (``Verdict.check["kind"]``)."""
 
 
@@ -207,7 +209,9 @@ def status_of(check: Any) -> str:
     * ``conditional`` (:func:`conditional`): ``hypothesis_met``, ``conclusion_holds``, ``exact``;
     * ``not-given`` (:func:`not_given`);
     * ``readings`` (:func:`readings_verdict`): ``numeric``, ``literal_hit``, ``hits``, ``chance``,
-      ``chance_threshold``.
+      ``chance_threshold``;
+    * ``robust`` (:func:`robust_claim`): ``fraction`` (of the runs over the declared choices in which the
+      thesis's claim holds), ``evaluated``, ``failed``.
 
     Raises
     ------
@@ -248,7 +252,24 @@ def status_of(check: Any) -> str:
         return "qualitative-match" if holds else "qualitative-mismatch"
     if kind == "not-given":
         return "not-given-in-thesis"
+    if kind == "robust":
+        return _robust_status(check)
     return _readings_status(check)
+
+
+def _robust_status(check: dict) -> str:
+    fraction = _finite(check, "fraction")
+    for key in ("evaluated", "failed"):
+        n = check.get(key)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise ValueError(f"check 'robust': {key} must be a nonnegative int, got {n!r}")
+    if check["evaluated"] < 1 or not 0.0 <= fraction <= 1.0:
+        raise ValueError(f"check 'robust': fraction {fraction!r} of {check['evaluated']} runs is not a fraction")
+    if fraction == 1.0:
+        return "qualitative-match"
+    if fraction == 0.0:
+        return "qualitative-mismatch"
+    return "depends-on-choices"
 
 
 def _readings_status(check: dict) -> str:
@@ -339,6 +360,32 @@ def not_given(evidence: str) -> Verdict:
 def exact(holds: bool, evidence: str) -> Verdict:
     """A statement checked exactly (a formula, an identity): ``reproduced`` or ``differs``."""
     return _verdict({"kind": "exact", "holds": bool(holds)}, evidence)
+
+
+def robust_claim(robust: Any, evidence: str = "") -> Verdict:
+    """The verdict of a claim tested over the declared choices (:func:`etmpc.analysis.robust_verdict`).
+
+    ``robust`` is a :class:`~etmpc.analysis.RobustVerdict` whose ``holds`` function said
+    whether *the thesis's claim* holds in a run: ``qualitative-match`` if it holds in
+    every run over the declared choices, ``qualitative-mismatch`` if in none (a
+    negative verdict that holds across the whole declared space), and otherwise
+    ``depends-on-choices``.
+
+    Examples
+    --------
+    >>> from etmpc.analysis import Choice, robust_verdict
+    >>> c = [Choice("steps", 30, "chosen", (20, 60), "run length; the thesis shows none")]
+    >>> robust_claim(robust_verdict(lambda seed, steps: steps < 50, c, seeds=[0], n_joint=0)).status
+    'depends-on-choices'
+    """
+    for attr in ("fraction", "evaluated", "failed", "summary"):
+        if not hasattr(robust, attr):
+            raise TypeError("robust must be a RobustVerdict (etmpc.analysis.robust_verdict), "
+                            f"got {type(robust).__name__}")
+    check = {"kind": "robust", "fraction": float(robust.fraction), "evaluated": int(robust.evaluated),
+             "failed": int(robust.failed)}
+    text = " ".join(t for t in (robust.summary() + ".", evidence.strip()) if t)
+    return _verdict(check, text)
 
 
 def readings_verdict(*, numeric: bool, literal_hit: bool, hits: int, chance: float | None, evidence: str,

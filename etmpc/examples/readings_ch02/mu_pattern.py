@@ -10,13 +10,14 @@ from typing import Any, Callable
 import numpy as np
 
 from ..._validation import check_choice, check_sigma
-from ...analysis import Axis, ReadingsReport, explore_readings
+from ...analysis import Axis, Choice, ReadingsReport, RobustVerdict, explore_readings, robust_verdict
 from ...control import state_feedback
 from ...simulate import ClosedLoopResult, simulate
 from ...triggering import RelativeErrorTrigger
 from ._data import PrintedData, _Loop, _Loops, data_misprints, printed_data
 
-__all__ = ["MU_FORMULAS", "Pattern", "explore_mu", "explore_pattern", "mu_of", "pattern_of"]
+__all__ = ["MU_FORMULAS", "Pattern", "explore_mu", "explore_pattern", "mu_of", "pattern_choices", "pattern_of",
+           "robust_pattern"]
 
 
 # ---------------------------------------------------------------- mu (2.16)
@@ -188,3 +189,50 @@ def explore_pattern(mu_printed: float, printed: str = "every three steps", *, st
                             matches=lambda p: p.every(3), distance=distance, p_single=p_single)
 
 
+
+
+# ---------------------------------------------------------------- the pattern over the book's choices
+
+_TRIGGERS = {"||e|| <= mu ||x|| (2.16)": 1.0, "||e||^2 <= mu ||x||^2": 0.5}
+_PERIODIC = {"from k = 0 (every gap)": 0, "after the first gap (a transient)": 1}
+
+
+def pattern_choices(mu_printed: float, steps: int = 30) -> tuple[Choice, ...]:
+    """The values the Fig. 2-1 verdict depends on, beyond the printed data (2.40)-(2.41).
+
+    The run length is chosen (the figure is not in the text); ``mu``, the trigger's
+    form and the judgement of "periodic" are readings of the printed text (the
+    same as the axes of :func:`explore_pattern`).
+    """
+    return (
+        Choice("steps", int(steps), "chosen", tuple(n for n in (20, 30, 60, 100) if n != int(steps)),
+               "the run length of Fig. 2-1 is not printed; shorter and longer runs"),
+        Choice("mu", f"printed {float(mu_printed):g}", "reading",
+               ("(2.16) as printed, exponent -1", "with the square root of (2.8)"),
+               "the printed mu, or (2.16) computed for the data as printed or with the root of (2.8)"),
+        Choice("trigger", "||e|| <= mu ||x|| (2.16)", "reading", ("||e||^2 <= mu ||x||^2",),
+               "mu as the threshold of (2.16), or as the squared threshold of (2.39)"),
+        Choice("periodic", "from k = 0 (every gap)", "reading", ("after the first gap (a transient)",),
+               "whether a first, transient gap breaks 'periodic'"),
+    )
+
+
+def robust_pattern(mu_printed: float, steps: int = 30, *, n_joint: int = 8,
+                   morris_trajectories: int = 3) -> RobustVerdict:
+    """Whether "sampled periodically, every three steps" holds over :func:`pattern_choices`.
+
+    The data are as printed. The loop has no random part, so one seed is run
+    (the verdict is the same for any). Readings of the *data* (extraction errors)
+    are not choices: :func:`explore_pattern` weighs them against chance.
+    """
+    loops = _Loops({"as printed": printed_data()})
+
+    def holds(seed: int, steps: int, mu: str, trigger: str, periodic: str) -> bool:
+        source = float(mu_printed) if mu.startswith("printed") else mu
+        run = _held_run(loops.loop("as printed"), _mu_reading(loops, "as printed", source) ** _TRIGGERS[trigger],
+                        steps)
+        p = pattern_of(run)
+        return dataclasses.replace(p, gaps=p.gaps[_PERIODIC[periodic]:]).every(3)
+
+    return robust_verdict(holds, pattern_choices(mu_printed, steps), seeds=[0], n_joint=n_joint,
+                          morris_trajectories=morris_trajectories, claim="every three steps (Fig. 2-1)")
