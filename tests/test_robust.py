@@ -126,3 +126,13 @@ def test_a_design_evaluated_elsewhere_gives_the_same_verdict():
         robust_verdict_from(design, [0, 1, 2], table)
     with pytest.raises(IndexError, match="point"):
         design.values(len(design.points))
+
+
+def test_a_robust_sweep_declares_its_point_count():
+    from etmpc.analysis import robust_sweep_spec
+    from etmpc.examples.sweeps_ch01 import ch01_alg2_run
+
+    spec = robust_sweep_spec("demo_points", ch01_alg2_run, 3, seeds=2, metrics=("holds",), page="p")
+    assert spec.grid == (("point", (0, 1, 2)),) and spec.headline == {"point": 0}
+    with pytest.raises(ValueError, match="n_points"):
+        robust_sweep_spec("demo_points", ch01_alg2_run, 0, seeds=2, metrics=("holds",), page="p")

@@ -313,16 +313,22 @@ def _robust_design(choices: tuple, n_joint: int, morris_trajectories: int, sampl
 _cached_design = functools.lru_cache(maxsize=64)(_robust_design)
 
 
-def robust_sweep_spec(name: str, run: Callable[..., Mapping[str, Any]], choices: Sequence[Choice],
-                      design: Mapping[str, int], *, seeds: int, metrics: Sequence[str], page: str,
-                      failed_if: Callable | None = None) -> Any:
+def robust_sweep_spec(name: str, run: Callable[..., Mapping[str, Any]], n_points: int, *, seeds: int,
+                      metrics: Sequence[str], page: str, failed_if: Callable | None = None) -> Any:
     """The :class:`~etmpc.analysis.artifacts.SweepSpec` of a robust design: one grid parameter
-    ``point`` (the index into ``robust_design(choices, **design).points``), headline point 0 (the
-    defaults). ``run(point, seed)`` is a module-level function that evaluates one point."""
+    ``point`` (``0 .. n_points - 1``, the index into ``robust_design(choices, **design).points``),
+    headline point 0 (the defaults). ``run(point, seed)`` is a module-level function that
+    evaluates one point.
+
+    ``n_points`` is given, not computed, so that declaring a sweep does not import SALib (and
+    pandas) when etmpc is imported; :func:`robust_from_sweep` refuses a file whose points do not
+    match the design, and the book's tests check every registered count.
+    """
     from .artifacts import SweepSpec
 
-    points = len(robust_design(choices, **design).points)
-    return SweepSpec(name, run, {"point": list(range(points))}, seeds=seeds, headline={"point": 0},
+    if isinstance(n_points, bool) or not isinstance(n_points, (int, np.integer)) or n_points < 1:
+        raise ValueError(f"n_points must be a positive int (len(robust_design(...).points)), got {n_points!r}")
+    return SweepSpec(name, run, {"point": list(range(int(n_points)))}, seeds=seeds, headline={"point": 0},
                      metrics=tuple(metrics), failed_if=failed_if, page=page)
 
 
@@ -333,8 +339,12 @@ def robust_from_sweep(spec: Any, choices: Sequence[Choice], design: Mapping[str,
     from .artifacts import read_sweep
 
     art = read_sweep(spec, folder)
-    return robust_verdict_from_records(robust_design(choices, **design), art.seeds, art.records, metric,
-                                       claim=claim or metric)
+    design_ = robust_design(choices, **design)
+    n_points = len(spec.grid[0][1]) if spec.grid and spec.grid[0][0] == "point" else None
+    if n_points != len(design_.points):
+        raise ValueError(f"sweep {spec.name!r} has {n_points} points, the design {len(design_.points)}: "
+                         "the count in its robust_sweep_spec is out of date")
+    return robust_verdict_from_records(design_, art.seeds, art.records, metric, claim=claim or metric)
 
 
 def robust_verdict(

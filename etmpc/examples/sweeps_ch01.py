@@ -10,7 +10,7 @@ from __future__ import annotations
 from ..analysis import RobustVerdict, robust_design, robust_from_sweep, robust_sweep_spec
 from .chapter1 import CH1_CHOICES, algorithms_metrics
 
-__all__ = ["CH1_DESIGN", "CH1_SEEDS", "SPECS", "algorithms_robust", "ch01_alg2_run"]
+__all__ = ["CH1_DESIGN", "CH1_POINTS", "CH1_SEEDS", "SPECS", "algorithms_robust", "ch01_alg2_run"]
 
 CH1_DESIGN = {"n_joint": 8, "morris_trajectories": 2, "sample_seed": 0}
 """The robust design: 8 Latin-hypercube points and 2 Morris trajectories, seed 0."""
@@ -24,7 +24,10 @@ def ch01_alg2_run(point: int, seed: int) -> dict:
     return algorithms_metrics(seed, **robust_design(CH1_CHOICES, **CH1_DESIGN).values(point))
 
 
-CH1_SPEC = robust_sweep_spec("ch01_alg2_choices", ch01_alg2_run, CH1_CHOICES, CH1_DESIGN, seeds=CH1_SEEDS,
+CH1_POINTS = 31
+"""``len(robust_design(CH1_CHOICES, **CH1_DESIGN).points)`` (checked by the tests and when read)."""
+
+CH1_SPEC = robust_sweep_spec("ch01_alg2_choices", ch01_alg2_run, CH1_POINTS, seeds=CH1_SEEDS,
                              metrics=("holds", "saved", "tail ratio"), page="book/ch01_overview.ipynb")
 """Chapter 1's example at every point of its robust design."""
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from ..analysis import RobustVerdict, robust_design, robust_from_sweep, robust_sweep_spec
 from .theorem2 import THM2_CHOICES, theorem2_metrics
 
-__all__ = ["SPECS", "THM2_DESIGN", "THM2_SEEDS", "ch02_thm2_run", "theorem2_robust"]
+__all__ = ["SPECS", "THM2_DESIGN", "THM2_POINTS", "THM2_SEEDS", "ch02_thm2_run", "theorem2_robust"]
 
 THM2_DESIGN = {"n_joint": 12, "morris_trajectories": 3, "sample_seed": 0}
 """The robust design of Theorem 2's choices: 12 Latin-hypercube points and 3 Morris trajectories, seed 0."""
@@ -24,7 +24,10 @@ def ch02_thm2_run(point: int, seed: int) -> dict:
     return theorem2_metrics(seed, **robust_design(THM2_CHOICES, **THM2_DESIGN).values(point))
 
 
-THM2_SPEC = robust_sweep_spec("ch02_thm2_choices", ch02_thm2_run, THM2_CHOICES, THM2_DESIGN, seeds=THM2_SEEDS,
+THM2_POINTS = 50
+"""``len(robust_design(THM2_CHOICES, **THM2_DESIGN).points)`` (checked by the tests and when read)."""
+
+THM2_SPEC = robust_sweep_spec("ch02_thm2_choices", ch02_thm2_run, THM2_POINTS, seeds=THM2_SEEDS,
                               metrics=("rearranged stabilises", "rearranged solves", "printed stabilises",
                                        "log10 theta"),
                               page="book/ch02_event_triggered_discrete_time.ipynb")

@@ -12,7 +12,7 @@ from __future__ import annotations
 from ..analysis import RobustVerdict, robust_design, robust_from_sweep, robust_sweep_spec
 from .chapter3_vehicle import VEHICLE_CHOICES, vehicle_claim_metrics, vehicle_left_X
 
-__all__ = ["SPECS", "VEHICLE_DESIGN", "VEHICLE_SEEDS", "ch03_vehicle_choice_run", "vehicle_robust"]
+__all__ = ["SPECS", "VEHICLE_DESIGN", "VEHICLE_POINTS", "VEHICLE_SEEDS", "ch03_vehicle_choice_run", "vehicle_robust"]
 
 VEHICLE_DESIGN = {"n_joint": 8, "morris_trajectories": 2, "sample_seed": 0}
 """The robust design: 8 Latin-hypercube points and 2 Morris trajectories, seed 0."""
@@ -26,7 +26,10 @@ def ch03_vehicle_choice_run(point: int, seed: int) -> dict:
     return vehicle_claim_metrics(seed, **robust_design(VEHICLE_CHOICES, **VEHICLE_DESIGN).values(point))
 
 
-VEHICLE_SPEC = robust_sweep_spec("ch03_vehicle_choices", ch03_vehicle_choice_run, VEHICLE_CHOICES, VEHICLE_DESIGN,
+VEHICLE_POINTS = 48
+"""``len(robust_design(VEHICLE_CHOICES, **VEHICLE_DESIGN).points)`` (checked by the tests and when read)."""
+
+VEHICLE_SPEC = robust_sweep_spec("ch03_vehicle_choices", ch03_vehicle_choice_run, VEHICLE_POINTS,
                                  seeds=VEHICLE_SEEDS, metrics=("fewer solves", "scarce far", "solves", "margin"),
                                  failed_if=vehicle_left_X, page="book/ch03_event_based_nmpc_discrete_time.ipynb")
 """Example 2 at every point of its robust design."""
