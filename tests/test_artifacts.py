@@ -220,3 +220,42 @@ def test_by_name(tmp_path):
         spot_check("ch07_schemes", folder=tmp_path)
     with pytest.raises(TypeError, match="spec must be a SweepSpec.*etmpc.examples.sweeps.load_sweep"):
         read_sweep("ch07_schemes", tmp_path)
+
+
+def test_the_reproduce_record_keeps_only_runs_of_the_same_sweeps(tmp_path):
+    """A timing of another set of sweeps is dropped: totals of different sets do not compare."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "book" / "_tools" / "make_sweeps.py"
+    spec = importlib.util.spec_from_file_location("make_sweeps_under_test", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    tool._record_reproduce(tmp_path, "joblib n_jobs=1", 10.0, {"a": 4.0, "b": 6.0}, {})
+    tool._record_reproduce(tmp_path, "joblib n_jobs=2", 6.0, {"a": 2.5, "b": 3.5}, {})
+    runs = json.loads((tmp_path / "_reproduce.json").read_text())["runs"]
+    assert set(runs) == {"joblib n_jobs=1", "joblib n_jobs=2"}
+    tool._record_reproduce(tmp_path, "joblib n_jobs=2", 7.0, {"a": 2.5, "b": 3.5, "c": 1.0}, {})
+    runs = json.loads((tmp_path / "_reproduce.json").read_text())["runs"]
+    assert set(runs) == {"joblib n_jobs=2"} and runs["joblib n_jobs=2"]["total_wall_time_s"] == 7.0
+
+
+def test_metrics_agree_bit_for_bit_or_to_a_tolerance_but_counts_exactly():
+    from etmpc.analysis.artifacts import CROSS_CPU_RTOL, metrics_agree
+
+    a = {"cost": 17610.468313271904, "solves": 262, "margin": 0.0028969543985087054}
+    b = {"cost": 17610.468313269084, "solves": 262, "margin": 0.002896954346126225}   # Sandybridge vs Haswell
+    assert not metrics_agree(a, b) and metrics_agree(a, b, CROSS_CPU_RTOL) and metrics_agree(a, dict(a))
+    assert not metrics_agree(a, {**b, "solves": 263}, CROSS_CPU_RTOL)          # a count never to a tolerance
+    assert not metrics_agree(a, {**b, "cost": 17611.0}, CROSS_CPU_RTOL)
+    assert not metrics_agree(a, {"cost": a["cost"]}, CROSS_CPU_RTOL)            # the same metrics
+
+
+def test_a_spot_check_on_another_kernel_says_it_used_the_tolerance(serial, tmp_path, monkeypatch):
+    from etmpc.analysis import artifacts as art
+
+    write_artifact(serial, tmp_path)
+    monkeypatch.setattr(art, "_blas_kernels", lambda machine: ["Haswell"] if machine else ["Sandybridge"])
+    monkeypatch.setattr(art, "_machine", lambda: {})
+    report = check_sweep(DEMO, n=2, seed=0, folder=tmp_path)
+    assert report.ok and "rtol" in report.note and "to a tolerance" in report.text()

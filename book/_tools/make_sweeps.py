@@ -68,12 +68,17 @@ def _selected(only: list[str] | None) -> list:
 
 
 def _record_reproduce(out: Path, key: str, total: float, walls: dict[str, float], volatile: dict) -> Path:
-    """Merge this run's wall times into <out>/_reproduce.json (one entry per backend and worker count)."""
+    """Merge this run's wall times into <out>/_reproduce.json (one entry per backend and worker count).
+
+    An entry that timed another set of sweeps is dropped: its total does not compare with this one.
+    """
     from etmpc.analysis.artifacts import _dumps
 
     path = out / REPRODUCE_FILE
     data = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
     runs = data.setdefault("runs", {})
+    for other in [k for k, v in runs.items() if set(v.get("sweeps", {})) != set(walls)]:
+        del runs[other]
     runs[key] = {"total_wall_time_s": round(total, 3), "sweeps": {k: round(v, 3) for k, v in walls.items()},
                  "git_commit": volatile.get("git_commit"), "git_clean": volatile.get("git_clean"),
                  "machine": volatile.get("machine"), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}

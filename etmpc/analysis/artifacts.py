@@ -31,8 +31,10 @@ refused. It has two parts:
     count, the BLAS libraries and the kernel they picked, from threadpoolctl).
 
 Bit-for-bit agreement is a property of one machine: OpenBLAS picks its kernels
-by CPU, so a spot check on another CPU may differ in the last bits; its report
-then names both BLAS kernels.
+by CPU, so a spot check on another CPU may differ in the last bits. On a CPU
+whose BLAS kernel is not the file's, a spot check therefore compares floats to
+:data:`CROSS_CPU_RTOL` (integers, booleans and failures still exactly), and its
+report says so, naming both kernels (:func:`sweep_rtol`).
 """
 
 from __future__ import annotations
@@ -59,9 +61,9 @@ if TYPE_CHECKING:
     import pandas as pd
     from distributed import Client
 
-__all__ = ["SpotCheck", "SpotCheckReport", "StaleSweepError", "SweepArtifact", "SweepSpec", "check_sweep",
-           "compute_sweep", "etmpc_source_hash", "read_sweep", "seed_summaries", "spec_summaries", "sweep_code_hash",
-           "sweeps_dir", "write_artifact"]
+__all__ = ["CROSS_CPU_RTOL", "SpotCheck", "SpotCheckReport", "StaleSweepError", "SweepArtifact", "SweepSpec",
+           "check_sweep", "compute_sweep", "etmpc_source_hash", "metrics_agree", "read_sweep", "seed_summaries",
+           "spec_summaries", "sweep_code_hash", "sweep_rtol", "sweeps_dir", "write_artifact"]
 
 FORMAT = 1
 """The version of the file layout (``content["format"]``)."""
@@ -527,28 +529,55 @@ class SpotCheckReport:
 
     def text(self) -> str:
         n_bad = sum(not c.same for c in self.checks)
-        lines = [f"sweep {self.name!r}: {len(self.checks) - n_bad} of {len(self.checks)} spot checks bit for bit "
+        how = "to a tolerance" if "rtol" in self.note else "bit for bit"
+        lines = [f"sweep {self.name!r}: {len(self.checks) - n_bad} of {len(self.checks)} spot checks {how} "
                  f"the same as the file"]
         for c in self.checks:
             if not c.same:
                 lines.append(f"  {c.params} seed {c.seed}: " + "; ".join(c.differences))
-        if n_bad and self.note:
+        if self.note:
             lines.append(self.note)
         return "\n".join(lines)
 
 
-def _same_value(a: Any, b: Any) -> bool:
-    """Bit-for-bit equality of two metric values (an int column read as floats compares by value)."""
+CROSS_CPU_RTOL = 1e-6
+"""Relative tolerance of a float metric compared on a CPU whose BLAS kernel is not the file's.
+
+Measured: the Chapter 7 closed loops under OpenBLAS's Sandybridge kernel differ from the
+Haswell-computed file by at most 2e-8 (relative); 1e-6 leaves a margin and is far below
+anything a page prints.
+"""
+
+
+def _same_value(a: Any, b: Any, rtol: float = 0.0) -> bool:
+    """Equality of two metric values: bit for bit (``rtol = 0``), or floats to ``rtol``
+    (integers and booleans exactly; an int column read as floats compares by value)."""
     if isinstance(a, bool) or isinstance(b, bool):
         return type(a) is type(b) and a == b
     if isinstance(a, int) and isinstance(b, int):
         return a == b
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
-        return float(a).hex() == float(b).hex()
+        if float(a).hex() == float(b).hex():
+            return True
+        both_int = float(a).is_integer() and float(b).is_integer()
+        return bool(rtol) and not both_int and abs(float(a) - float(b)) <= rtol * max(abs(float(a)), abs(float(b)))
     return a == b
 
 
-def _compare(expected: Mapping[str, Any], got: Mapping[str, Any]) -> tuple[str, ...]:
+def metrics_agree(expected: Mapping[str, Any], got: Mapping[str, Any], rtol: float = 0.0) -> bool:
+    """Whether two runs' metrics agree: the same names, and each value per :func:`_same_value`
+    (bit for bit when ``rtol = 0``; see :func:`sweep_rtol`)."""
+    return set(expected) == set(got) and all(_same_value(expected[m], got[m], rtol) for m in expected)
+
+
+def sweep_rtol(artifact: SweepArtifact) -> float:
+    """0 (bit for bit) when this process uses the BLAS kernel(s) that computed ``artifact``, else
+    :data:`CROSS_CPU_RTOL`."""
+    then, now = _blas_kernels(artifact.volatile.get("machine", {})), _blas_kernels(_machine())
+    return 0.0 if then == now else CROSS_CPU_RTOL
+
+
+def _compare(expected: Mapping[str, Any], got: Mapping[str, Any], rtol: float = 0.0) -> tuple[str, ...]:
     diffs = []
     if expected["failure"] != got["failure"]:
         diffs.append(f"failure {expected['failure']!r} in the file, {got['failure']!r} now")
@@ -556,7 +585,7 @@ def _compare(expected: Mapping[str, Any], got: Mapping[str, Any]) -> tuple[str, 
     for m in sorted(set(e) | set(g)):
         if m not in e or m not in g:
             diffs.append(f"{m!r} {'missing in the file' if m not in e else 'missing now'}")
-        elif not _same_value(e[m], g[m]):
+        elif not _same_value(e[m], g[m], rtol):
             diffs.append(f"{m} = {e[m]!r} in the file, {g[m]!r} now")
     return tuple(diffs)
 
@@ -599,19 +628,21 @@ def check_sweep(spec: SweepSpec, n: int = 3, seed: int = 0,
     n = nonnegative_int("n", n)
     seed = nonnegative_int("seed", seed)
     artifact = read_sweep(spec, folder)
+    rtol = sweep_rtol(artifact)
     checks = []
     for i in _pick(artifact, spec, n, seed):
         rec = artifact.records[i]
         df = run_sweep(spec.run, {k: [v] for k, v in rec["params"].items()}, [rec["seed"]], backend="serial",
                        failed_if=spec.failed_if, progress=False)
         got = _records(df, *_layout(df))[0]
-        diffs = _compare(rec, got)
+        diffs = _compare(rec, got, rtol)
         checks.append(SpotCheck(rec["params"], rec["seed"], rec["metrics"], got["metrics"], not diffs, diffs))
     then, now = _blas_kernels(artifact.volatile.get("machine", {})), _blas_kernels(_machine())
     note = ""
     if then != now:
-        note = (f"the file was computed with the BLAS kernel(s) {then}, this process uses {now}: last-bit "
-                f"differences between CPUs are expected; recompute the file on this machine (`{_REMAKE}`)")
+        note = (f"the file was computed with the BLAS kernel(s) {then}, this process uses {now}: floats were "
+                f"compared to rtol {CROSS_CPU_RTOL:g}, not bit for bit (last bits differ between CPUs); "
+                f"recompute the file on this machine (`{_REMAKE}`) for a bit-for-bit check")
     elif artifact.content.get("versions") != _versions():
         note = f"the package versions differ from the file's ({artifact.content.get('versions')}, now {_versions()})"
     return SpotCheckReport(spec.name, tuple(checks), note)
