@@ -158,3 +158,14 @@ def test_a_failed_reading_is_an_outcome_of_its_own_for_the_effects():
         return 1.0 + 0 * a + 0 * c
     rep = explore_readings(f, AXES, "1")
     assert dict((e.axis, e.inert) for e in rep.effects) == {"a": True, "b": False, "c": True}
+
+
+def test_a_value_format_keeps_rounding_noise_out_of_the_table():
+    from etmpc import fmt_small
+
+    axes = (Axis("a", {"lit": 1.0, "exact": 0.0}),)
+    rep = explore_readings(lambda a: a * 0.5 + (1 - a) * 5e-16, axes, "tiny", claim="err",
+                           matches=lambda v: v < 1e-8, distance=lambda v: v, fmt=lambda v: fmt_small(v, spec=".4g"))
+    assert "< 1e-12" in rep.to_text() and "5e-16" not in rep.to_text()
+    with pytest.raises(TypeError, match="fmt"):
+        explore_readings(lambda a: a, axes, "1", fmt="%.3g")

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -192,6 +192,8 @@ class ReadingsReport:
     effects : tuple of AxisEffect
         Each axis's effect on the outcome: one at a time, and over the grid
         (an axis that changes nothing is reported as such).
+    fmt : callable or None
+        How a reading's value is printed (default: floats to 4 significant digits).
     """
 
     claim: str
@@ -204,6 +206,7 @@ class ReadingsReport:
     chance_threshold: float = 0.1
     by_departures: tuple = ()
     effects: tuple = ()
+    fmt: Callable[[Any], str] | None = field(default=None, repr=False, compare=False)
 
     @property
     def literal(self) -> Reading:
@@ -231,6 +234,8 @@ class ReadingsReport:
         return self.closest(1)[0]
 
     def _fmt(self, value: Any) -> str:
+        if self.fmt is not None:
+            return self.fmt(value)
         if isinstance(value, (float, np.floating)):
             return f"{float(value):.4g}"
         return str(value)
@@ -338,22 +343,22 @@ def distinct_values(values: Sequence[float], rtol: float = DISTINCT_RTOL) -> lis
     """
     if not rtol >= 0:
         raise ValueError(f"rtol must be >= 0, got {rtol!r}")
-    vals = sorted(float(v) for v in values)
-    finite = [v for v in vals if math.isfinite(v)]
-    out: list[float] = []
-    prev = math.nan   # the previous value of the chain; read only once ``out`` has a member
-    for v in finite:
-        if not out or v - prev > rtol * max(abs(v), abs(prev)):
-            out.append(v)
-        prev = v
-    out += sorted({v for v in vals if not math.isfinite(v) and not math.isnan(v)})
-    if any(math.isnan(v) for v in vals):
+    vals = [float(v) for v in values]
+    ids = _cluster_ids(vals, rtol)
+    smallest: dict[int, float] = {}
+    for v, i in zip(vals, ids):
+        if i >= 0:
+            smallest[i] = min(smallest.get(i, v), v)
+    out = [smallest[i] for i in sorted(smallest)]
+    out += sorted({v for v, i in zip(vals, ids) if i in (-3, -4)})
+    if -2 in ids:
         out.append(float("nan"))
     return out
 
 
 def _cluster_ids(values: Sequence[float], rtol: float = DISTINCT_RTOL) -> list[int]:
-    """The cluster of :func:`distinct_values` each value belongs to (NaN and each infinity apart)."""
+    """The cluster of each value: sorted values chained while each is within ``rtol * max(|a|, |b|)`` of
+    the previous one, numbered 0, 1, ... in increasing order; NaN is -2, +inf -3, -inf -4."""
     order = sorted(range(len(values)), key=lambda i: (not math.isfinite(values[i]), values[i]
                                                       if not math.isnan(values[i]) else 0.0))
     ids = [0] * len(values)
@@ -405,6 +410,7 @@ def explore_readings(
     distance: Callable[[Any], float] | None = None,
     p_single: float | None = None,
     chance_threshold: float = 0.1,
+    fmt: Callable[[Any], str] | None = None,
 ) -> ReadingsReport:
     """Evaluate ``evaluate(**{axis.name: option value})`` over the whole grid.
 
@@ -436,6 +442,9 @@ def explore_readings(
         and a non-literal hit is not taken as evidence.
     chance_threshold : float
         Expected chance hits below which a non-literal hit counts as evidence.
+    fmt : callable, optional
+        ``fmt(value) -> str`` for the tables and notes (e.g. :func:`etmpc.fmt_small`
+        for an error that may sit at rounding level, which must not be printed).
 
     Returns
     -------
@@ -505,5 +514,7 @@ def explore_readings(
     else:
         keys: dict[str, int] = {}
         outcome = [keys.setdefault(repr(r.value), len(keys)) if not r.error else -1 for r in readings]
+    if fmt is not None and not callable(fmt):
+        raise TypeError(f"fmt must be callable (value -> str), got {type(fmt).__name__}")
     return ReadingsReport(claim, text, axes, tuple(readings), n_distinct, chance, numeric, chance_threshold,
-                          tuple(counts), _axis_effects(axes, outcome))
+                          tuple(counts), _axis_effects(axes, outcome), fmt)

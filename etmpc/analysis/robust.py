@@ -39,6 +39,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from ..errors import RUN_FAILURES, is_run_failure
+from .seeds import failure_kind, failure_reason
 
 __all__ = ["SOURCES", "Choice", "ChoiceEffect", "RobustDesign", "RobustVerdict", "as_mapping", "choices_table",
            "robust_design", "robust_from_sweep", "robust_sweep_spec", "robust_verdict", "robust_verdict_from",
@@ -150,10 +151,14 @@ class RobustVerdict:
         Runs that raised a run failure (:data:`etmpc.errors.RUN_FAILURES`).
     effects : tuple of ChoiceEffect
     failures : tuple of str
-        The first line of each failure, with the point that raised it.
+        Each failed run: ``"point <p>, seed <s>: <failure>"``, the failure as
+        :func:`~etmpc.analysis.seeds.failure_reason` writes it (or the reason of a
+        sweep's ``failed_if``).
     exceptions : tuple of (str, int, int)
         Where the outcome goes against the majority: the point's values (as
         text), the runs there that do, and the runs there that gave a verdict.
+    notes : tuple of str
+        What the summary left out (a Morris screen with a point of failed runs only).
     """
 
     claim: str
@@ -164,6 +169,7 @@ class RobustVerdict:
     effects: tuple
     failures: tuple = ()
     exceptions: tuple = ()
+    notes: tuple = ()
 
     @property
     def deciding(self) -> str | None:
@@ -186,13 +192,12 @@ class RobustVerdict:
             oat = ", ".join("failed" if f is None else f"{f:.0%}" for f in e.one_at_a_time)
             mu = "-" if e.morris_mu_star is None else f"{e.morris_mu_star:.2f}"
             lines.append(f"  {e.name:<16} {e.main_effect:>11.2f} {mu:>10}  {oat}")
-        notes = [f for f in self.failures if f.startswith("Morris screen")]
-        runs_failed = [f for f in self.failures if not f.startswith("Morris screen")]
-        lines.extend(f"  {n}" for n in notes)
-        if runs_failed:
+        lines.extend(f"  {n}" for n in self.notes)
+        if self.failures:
             kinds: dict[str, int] = {}
-            for f in runs_failed:
-                kind = f.split(": ", 1)[-1].split(" (")[0].split(":")[0]
+            for f in self.failures:
+                failure = f.split(": ", 1)[1]     # after "point <p>, seed <s>"
+                kind = failure_kind(failure) or failure    # a failed_if reason is its own kind
                 kinds[kind] = kinds.get(kind, 0) + 1
             lines.append("  failed runs: " + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())))
         if self.exceptions:
@@ -406,7 +411,7 @@ def robust_verdict(
                 if not is_run_failure(exc):
                     raise
                 outcomes[p, s] = None
-                failures.append(f"{type(exc).__name__} at seed {s}, {values}: {str(exc).splitlines()[0][:120]}")
+                failures.append(f"point {p}, seed {s}: {failure_reason(exc)[0]}")
                 continue
             if not isinstance(result, (bool, np.bool_)):
                 raise TypeError(f"holds must return a bool, got {type(result).__name__} ({result!r})")
@@ -435,7 +440,7 @@ def robust_verdict_from(design: RobustDesign, seeds: Sequence[int], outcomes: Ma
     for key in ((p, s) for p in range(len(design.points)) for s in seeds):
         if outcomes[key] is not None and not isinstance(outcomes[key], (bool, np.bool_)):
             raise TypeError(f"outcomes[{key}] must be True, False or None, got {outcomes[key]!r}")
-    failures = list(failures)
+    notes = []
     at = {p: [None if outcomes[p, s] is None else bool(outcomes[p, s]) for s in seeds]
           for p in range(len(design.points))}
     mu_star: list | None = None
@@ -450,7 +455,7 @@ def robust_verdict_from(design: RobustDesign, seeds: Sequence[int], outcomes: Ma
             by_name = dict(zip(design.morris_names, (float(v) for v in res["mu_star"])))
             mu_star = [by_name.get(c.name, 0.0) for c in design.choices]
         else:
-            failures.append("Morris screen left out: a point of it had only failed runs")
+            notes.append("Morris screen left out: a point of it had only failed runs")
     effects = []
     for k, c in enumerate(design.choices):
         one_at_a_time = tuple(_fraction(at[p]) for p in design.oat[k])
@@ -472,10 +477,10 @@ def robust_verdict_from(design: RobustDesign, seeds: Sequence[int], outcomes: Ma
         got = [o for o in at[p] if o is not None]
         n = sum(o == minority for o in got)
         if n:
-            text = ", ".join(f"{c.name} = {v!r}" for c, v in zip(design.choices, design.values(p).values()))
+            text = ", ".join(f"{c.name} = {_text(v)}" for c, v in zip(design.choices, design.values(p).values()))
             exceptions.append((text, n, len(got)))
     return RobustVerdict(claim, status, fraction, len(ok), len(all_outcomes) - len(ok), tuple(effects),
-                         tuple(failures), tuple(exceptions))
+                         tuple(failures), tuple(exceptions), tuple(notes))
 
 
 def robust_verdict_from_records(design: RobustDesign, seeds: Sequence[int], records: Sequence[Mapping], metric: str,
@@ -491,8 +496,7 @@ def robust_verdict_from_records(design: RobustDesign, seeds: Sequence[int], reco
         value = rec["metrics"].get(metric)
         ok = not rec.get("failure") and isinstance(value, (int, float)) and math.isfinite(value)
         if rec.get("failure"):
-            failures.append(f"point {rec['params']['point']}, seed {rec['seed']}: "
-                            f"{str(rec['failure']).splitlines()[0][:120]}")
+            failures.append(f"point {rec['params']['point']}, seed {rec['seed']}: {rec['failure']}")
         if ok and value not in (0.0, 1.0):
             raise ValueError(f"metric {metric!r} must be 1.0 (holds) or 0.0 (does not), got {value!r}")
         outcomes[int(rec["params"]["point"]), int(rec["seed"])] = (value == 1.0) if ok else None
@@ -504,12 +508,21 @@ def _fraction(outcomes: Sequence) -> float | None:
     return sum(ok) / len(ok) if ok else None
 
 
+def _text(value: Any) -> str:
+    """A value for a table: floats to 6 significant digits, tuples of them, anything else as its repr."""
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.6g}"
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_text(v) for v in value) + ")"
+    return repr(value)
+
+
 def choices_table(choices: Sequence[Choice]) -> str:
     """Every declared value with its source, its alternatives and why (plain text)."""
     lines = []
     for c in choices:
-        alts = ", ".join(f"{a!r}" for a in c.alternatives) or "none"
-        lines.append(textwrap.fill(f"{c.name} ({c.source}): {c.default!r}; alternatives {alts}", width=79,
+        alts = ", ".join(_text(a) for a in c.alternatives) or "none"
+        lines.append(textwrap.fill(f"{c.name} ({c.source}): {_text(c.default)}; alternatives {alts}", width=79,
                                    subsequent_indent="    "))
         lines.append(textwrap.fill(c.why, width=79, initial_indent="    ", subsequent_indent="    "))
     return "\n".join(lines)

@@ -232,7 +232,7 @@ class ReadingRuns:
 def _same(a: Any, b: Any) -> bool:
     try:
         return bool(a == b) and type(a) is type(b)
-    except Exception:  # noqa: BLE001 - arrays and the like compare elementwise
+    except (TypeError, ValueError):   # arrays and the like compare elementwise
         return a is b
 
 
