@@ -9,7 +9,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.etmpc-installed
 JB      = $(VENV)/bin/jupyter-book
 
-.PHONY: book book-strict test lint unit nbval browser bench pdf sweeps reproduce clean
+.PHONY: book book-strict test lint unit nbval browser bench pdf sweeps reproduce mutants clean
 
 $(STAMP): requirements.txt pyproject.toml etmpc/__init__.py
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -66,6 +66,14 @@ sweeps: $(STAMP)
 reproduce: $(STAMP)
 	$(PY) book/_tools/make_sweeps.py --reproduce $(SWEEPS_ARGS)
 	$(MAKE) nbval
+
+# Mutation score of the formula-level ledger checks (book/_tools/mutants.py): seeded mutations of
+# the thesis formulas in etmpc/theory/, each chapter notebook re-executed under each one ->
+# book/results/mutants.json, shown on the ledger page. About 15 min on 2 workers.
+# MUTANTS_ARGS="--chapters 2 --budget 5" etc.
+MUTANTS_ARGS ?=
+mutants: $(STAMP)
+	$(PY) book/_tools/mutants.py $(MUTANTS_ARGS)
 
 # Benchmarks (not part of `make test`): ratios within one run of interleaved repeats, written to
 # benchmarks/results/*.json; re-execute book/benchmarks.ipynb after a run. `--quick`: a smoke run.

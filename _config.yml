@@ -74,6 +74,7 @@ sphinx:
     savings_table: book/_ext
     page_sources: book/_ext
     exec_record: book/_ext
+    mutation_score: book/_ext
   config:
     # MathJax 3 served from the book itself (vendored in _vendor/mathjax): the book
     # must render offline. Relative paths are resolved against _static/.

@@ -5,14 +5,20 @@
   of size 1e-3 is noise; the same residual on a matrix of size 1e-12 is not);
 * :func:`glue_text` hands a rounded number or a short text to the page through
   myst-nb's ``glue``, so that the prose quotes the computation instead of a typed
-  number (``{glue:text}`name``` in a markdown cell).
+  number (``{glue:text}`name``` in a markdown cell);
+* :class:`ResultsTable` shows a small table of formatted results as an HTML
+  table in the book and as aligned text elsewhere (a Markdown table in a cell's
+  output reaches the reader as raw ``| --- |`` text: myst-nb renders Markdown
+  outputs as CommonMark, which has no tables).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import html
+from dataclasses import dataclass
+from typing import Any, Sequence
 
-__all__ = ["fmt_small", "glue_text"]
+__all__ = ["ResultsTable", "fmt_small", "glue_text"]
 
 
 def fmt_small(value: float, *, scale: float = 1.0, rel_floor: float = 1e-12, floor: float | None = None,
@@ -73,3 +79,69 @@ def glue_text(name: str, value: Any, spec: str | None = None) -> str:
     if get_ipython() is not None and type(get_ipython()).__name__ != "TerminalInteractiveShell":
         glue(name, text, display=False)
     return text
+
+
+@dataclass(frozen=True)
+class ResultsTable:
+    """A small table of already formatted results: HTML in the book, aligned text in a terminal.
+
+    Cells are plain text (no TeX: write ``∫F dt``, ``α``), escaped for HTML.
+
+    Parameters
+    ----------
+    header : sequence of str
+        The column titles; the first column names the rows.
+    rows : sequence of sequence of str
+        One entry per column in each row.
+
+    Raises
+    ------
+    ValueError
+        If a row has another number of cells than the header, or the table is empty.
+
+    Examples
+    --------
+    >>> t = ResultsTable(("scheme", "solves"), [("periodic", "60"), ("event", "51")])
+    >>> print(t)
+    scheme    solves
+    --------  ------
+    periodic  60
+    event     51
+    >>> t.as_dict()
+    {'periodic': {'solves': '60'}, 'event': {'solves': '51'}}
+    """
+
+    header: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+
+    def __init__(self, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+        head = tuple(str(h) for h in header)
+        body = tuple(tuple(str(c) for c in row) for row in rows)
+        if not head:
+            raise ValueError("header is empty: give at least the column that names the rows")
+        for i, row in enumerate(body):
+            if len(row) != len(head):
+                raise ValueError(f"rows[{i}] has {len(row)} cells, the header {len(head)}: {row!r}")
+        object.__setattr__(self, "header", head)
+        object.__setattr__(self, "rows", body)
+
+    def __str__(self) -> str:
+        widths = [max(len(r[j]) for r in (self.header, *self.rows)) for j in range(len(self.header))]
+        def line(cells):
+            return "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()
+        return "\n".join([line(self.header), line(["-" * w for w in widths]),
+                          *(line(r) for r in self.rows)])
+
+    def _repr_pretty_(self, p: Any, cycle: bool) -> None:  # IPython's text form
+        p.text(str(self))
+
+    def _repr_html_(self) -> str:
+        def cells(tag, row):
+            return "".join(f"<{tag}>{html.escape(c)}</{tag}>" for c in row)
+        body = "".join(f"<tr>{cells('td', r)}</tr>" for r in self.rows)
+        return (f'<table class="etmpc-results"><thead><tr>{cells("th", self.header)}</tr></thead>'
+                f"<tbody>{body}</tbody></table>")
+
+    def as_dict(self) -> dict[str, dict[str, str]]:
+        """``{row name: {column title: cell}}`` (for the ledger's JSON)."""
+        return {r[0]: dict(zip(self.header[1:], r[1:])) for r in self.rows}

@@ -186,8 +186,9 @@ def browser(chromium_path):
 _RAW_TEX_PROBE = r"""
 () => {
   const skip = 'pre, code, kbd, samp, script, style, noscript, textarea, template, ' +
-               'mjx-container, .math, .highlight';
-  const re = /\\(begin|end)\{[A-Za-z*]+\}|\$\$|\\\(|\\\)|\\\[|\\\]/;
+               'mjx-container, .math, .highlight, .sig';   // .sig: a signature's code (defaults)
+  // TeX left untypeset, and a Markdown table shown as text (| --- | rows, a $\ of its TeX)
+  const re = /\\(begin|end)\{[A-Za-z*]+\}|\$\$|\\\(|\\\)|\\\[|\\\]|\|\s*(---|—)\s*\||\$\\/;
   const hits = [];
   const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
   let node;
@@ -201,6 +202,14 @@ _RAW_TEX_PROBE = r"""
 """
 
 
+
+# A cross-reference to an unnumbered target renders as its bare kind ("Assumption ").
+_EMPTY_XREF_PROBE = r"""
+() => Array.from(document.querySelectorAll('article a, .bd-article a'))
+  .map(a => (a.textContent || '').trim())
+  .filter(t => /^(Assumption|Proposition|Theorem|Lemma|Definition|Corollary|Remark|Algorithm|Figure|Fig\.|Table)$/
+    .test(t) || t === 'Equation')
+"""
 
 # Code cells and output areas that would need a horizontal scroll bar.
 _OVERFLOW_PROBE = """
@@ -403,6 +412,10 @@ if PAGES:
             if raw_tex:
                 problems.append(f"unrendered TeX in page text: {raw_tex[:10]}")
 
+            empty_refs = page.evaluate(_EMPTY_XREF_PROBE)
+            if empty_refs:
+                problems.append(f"cross-references without a number or a title: {empty_refs[:10]}")
+
             broken_imgs = page.evaluate(IMAGE_PROBE, deadline.remaining_ms())
             if broken_imgs:
                 srcs = [
@@ -480,5 +493,10 @@ if (HTML_DIR / "book" / "ledger.html").is_file():
             st = page.eval_on_selector_all(f"{rows} .ledger-status", "es => es.map(e => e.textContent)")
             assert st == sorted(st)
             assert page.locator("#ledger-chapter-2").count() == 1    # the chapter pages link here
+            # ... and it sits in Chapter 2's first row (a <span> in a <tr> is moved out of the table)
+            for ch in range(1, 11):
+                row = page.eval_on_selector(f"#ledger-chapter-{ch}", "el => (el.closest('tr') || {}).id || null")
+                assert row is not None and row.startswith(f"ledger-ch{ch:02d}-"), (
+                    f"#ledger-chapter-{ch} is not in a row of Chapter {ch} (it is in {row!r})")
         finally:
             context.close()

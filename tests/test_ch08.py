@@ -234,3 +234,44 @@ def test_local_lipschitz_is_the_coupling_gradient_along_the_prediction():
     assert ex.r(e) == pytest.approx(e @ ex.S @ e)
     with pytest.raises(ValueError, match="L_qw"):
         CooperativeSelfTrigger(mpc, "global", 0.5, ex.r)
+
+
+def _coupling_only(mpc, x, neighbours):
+    """The stage cost at the agent's own target with zero input: the coupling term alone."""
+    return mpc.stage_cost(x, np.zeros(2), neighbours)
+
+
+def test_min_distance_coupling_is_a_distance_hinge():
+    """Zero whenever every neighbour is at least d_min away in the plane, positive when one is closer.
+
+    The earlier elementwise hinge max(0, d - |w - x|) was a band: it penalised agents sharing nearly
+    the same chi or the same y, however far apart they were (the first case below).
+    """
+    d = np.array([3.0, 3.0, 0.0])
+    d_min = float(np.hypot(3.0, 3.0))
+    target = np.zeros(3)
+    mpc = CooperativeNMPC(DT, 3, np.diag([3, 5, 0.1]), np.eye(2), np.diag([8, 8, 0.1]), d, target, 2, U_BAR,
+                          coupling="min-distance", terminal_weight=0.0)
+    assert mpc.min_distance == pytest.approx(d_min)
+    # same y, 20 m apart in chi; same chi, 20 m apart in y: far apart, so no penalty
+    assert _coupling_only(mpc, target, [np.array([20.0, 0.0, 1.0]), np.array([0.0, -20.0, 2.0])]) == 0.0
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        far = []
+        for _ in range(2):
+            angle, r = rng.uniform(0, 2 * np.pi), d_min * (1 + rng.uniform(1e-6, 3.0))
+            far.append(np.array([r * np.cos(angle), r * np.sin(angle), rng.uniform(-np.pi, np.pi)]))
+        assert _coupling_only(mpc, target, far) == 0.0
+        near = far.copy()
+        angle, r = rng.uniform(0, 2 * np.pi), d_min * rng.uniform(0.05, 0.99)
+        near[int(rng.integers(2))] = np.array([r * np.cos(angle), r * np.sin(angle), 0.0])
+        # the shortfall along the joining line, weighted by Q's position block (8 on both axes here)
+        assert _coupling_only(mpc, target, near) == pytest.approx(8.0 * (d_min - r) ** 2, rel=1e-6)
+
+
+def test_min_distance_is_refused_for_the_other_couplings():
+    with pytest.raises(ValueError, match="min_distance is used only"):
+        CooperativeNMPC(DT, 3, np.eye(3), np.eye(2), np.eye(3), [3, 3, 0], [0, 0, 0], 1, U_BAR, min_distance=2.0)
+    with pytest.raises(ValueError, match="min_distance"):
+        CooperativeNMPC(DT, 3, np.eye(3), np.eye(2), np.eye(3), [3, 3, 0], [0, 0, 0], 1, U_BAR,
+                        coupling="min-distance", min_distance=-1.0)

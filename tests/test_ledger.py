@@ -235,3 +235,14 @@ def test_validate_ledger_finds_a_thesis_entry_without_result(tmp_ledger):
         fh.write("- id: ch09.new\n  chapter: 9\n  claim: c\n  source: s\n  thesis: 'x'\n")
     _, problems = validate_ledger(folder)
     assert any("ch09.new has no result" in p for p in problems)
+
+
+def test_the_chapter_table_shows_every_entry_shortened(tmp_ledger):
+    led = Ledger(9, tmp_ledger)
+    led.record("ch09.x", ours=0.2934)
+    led.record("ch09.y", ours="every step " * 20, verdict=claim(False, "checked"))
+    t = led.table(width=30)
+    assert t.header == ("entry", "status", "evidence", "ours")
+    assert [r[:2] for r in t.rows] == [("ch09.x", "reproduced"), ("ch09.y", "qualitative-mismatch")]
+    assert len(t.rows[1][3]) == 30 and t.rows[1][3].endswith("...")
+    assert "<table" in t._repr_html_() and "| --- |" not in t._repr_html_()

@@ -98,3 +98,17 @@ def test_error_recorded_at_forced_update():
     res = simulate(lambda x, u: x, controller, RelativeErrorTrigger(1e9), np.zeros(1), 5)
     np.testing.assert_array_equal(res.trigger_instants, [0, 2, 4])
     assert res.errors[2, 0] == pytest.approx(1.0) and res.errors[4, 0] == pytest.approx(1.0)
+
+
+def test_results_table_renders_html_not_markdown():
+    from etmpc import ResultsTable
+    t = ResultsTable(("scheme", "cost ∫F dt"), [("event", "1.2 [1.1, 1.3]"), ("a < b", "x & y")])
+    html = t._repr_html_()
+    assert html.startswith("<table") and "<th>cost ∫F dt</th>" in html
+    assert "a &lt; b" in html and "x &amp; y" in html          # escaped
+    assert "| --- |" not in html and "| --- |" not in str(t)
+    assert t.as_dict() == {"event": {"cost ∫F dt": "1.2 [1.1, 1.3]"}, "a < b": {"cost ∫F dt": "x & y"}}
+    with pytest.raises(ValueError, match=r"rows\[0\] has 1 cells, the header 2"):
+        ResultsTable(("a", "b"), [("only one",)])
+    with pytest.raises(ValueError, match="header is empty"):
+        ResultsTable((), [])

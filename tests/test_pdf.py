@@ -7,7 +7,8 @@ is extracted with pypdf and checked:
   page's title, i.e. its first ``#`` heading (notebook: first markdown cell;
   ``.md``: first heading outside front matter and code fences), is both in the
   PDF's outline (bookmarks, made by Chromium from the headings) and in the text;
-* no TeX reached the reader as plain text: ``$$``, ``\\frac``, ``\\begin{`` occur
+* no TeX nor Markdown table reached the reader as plain text: ``$$``,
+  ``\\frac``, ``\\begin{``, ``| --- |``, ``| — |``, ``$\\`` occur
   no more often than in what the book shows verbatim (notebook code cells and
   their text outputs, code blocks of the ``.md`` pages) -- i.e. MathJax
   typeset every formula before printing.
@@ -46,7 +47,7 @@ sys.path.insert(0, str(REPO / "book" / "_tools"))
 import build_pdf  # noqa: E402 - book/_tools/build_pdf.py
 from local_browser import Deadline  # noqa: E402
 
-RAW_TEX = ("$$", "\\frac", "\\begin{")
+RAW_TEX = ("$$", "\\frac", "\\begin{", "| --- |", "| — |", "$\\")   # TeX, or a Markdown table as text
 
 
 def _ci() -> bool:

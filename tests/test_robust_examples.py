@@ -5,6 +5,7 @@ from __future__ import annotations
 from etmpc.analysis import as_mapping, robust_design
 from etmpc.examples import readings_ch02 as rd
 from etmpc.examples.chapter1 import CH1_CHOICES, algorithms_metrics
+from etmpc.examples.chapter3_arm import ARM_CHOICES
 from etmpc.examples.chapter3_vehicle import VEHICLE_CHOICES
 from etmpc.examples.sweeps import SWEEPS
 from etmpc.examples.theorem2 import THM2_CHOICES, theorem2_metrics
@@ -12,7 +13,7 @@ from etmpc.ledger import Printed
 
 
 def test_every_value_of_the_examples_is_declared_with_alternatives():
-    for choices in (CH1_CHOICES, THM2_CHOICES, VEHICLE_CHOICES, rd.pattern_choices(0.2934)):
+    for choices in (CH1_CHOICES, THM2_CHOICES, VEHICLE_CHOICES, ARM_CHOICES, rd.pattern_choices(0.2934)):
         assert all(c.source in ("chosen", "reading") and c.alternatives and c.why for c in choices)
 
 
@@ -36,7 +37,8 @@ def test_the_default_points_give_the_pages_runs():
 def test_the_sweeps_cover_every_point_of_their_designs():
     for name, choices, design in (("ch01_alg2_choices", CH1_CHOICES, (8, 2)),
                                   ("ch02_thm2_choices", THM2_CHOICES, (12, 3)),
-                                  ("ch03_vehicle_choices", VEHICLE_CHOICES, (8, 2))):
+                                  ("ch03_vehicle_choices", VEHICLE_CHOICES, (8, 2)),
+                                  ("ch03_arm_choices", ARM_CHOICES, (8, 2))):
         points = robust_design(choices, n_joint=design[0], morris_trajectories=design[1]).points
         assert len(SWEEPS[name].grid[0][1]) == len(points)
     assert len(SWEEPS["ch01_alg2_choices"].seeds) >= 20 and len(SWEEPS["ch03_vehicle_choices"].seeds) >= 20

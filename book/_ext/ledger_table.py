@@ -188,9 +188,14 @@ def _table(header, rows, widths, classes=("ledger-table",), row_ids=None, widths
     tbody = nodes.tbody()
     group += tbody
     for i, r in enumerate(rows):
-        row = nodes.row(ids=list(row_ids[i]) if row_ids else [])
-        for cell in r:
-            row += nodes.entry("", *([nodes.paragraph(text=cell)] if isinstance(cell, str) else cell))
+        # One id per element: docutils writes a second id as a <span> inside the <tr>,
+        # and the browser moves a <span> out of a table row (to before the table).
+        # The row gets the first id; further ids go on its first cell.
+        own = list(row_ids[i]) if row_ids else []
+        row = nodes.row(ids=own[:1])
+        for j, cell in enumerate(r):
+            row += nodes.entry("", *([nodes.paragraph(text=cell)] if isinstance(cell, str) else cell),
+                               ids=own[1:] if j == 0 else [])
         tbody += row
     return table
 

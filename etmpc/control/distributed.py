@@ -20,8 +20,19 @@ between solves.
 
 ``coupling="min-distance"`` is the reading in which ``d`` is a minimum distance
 (Section 8.5 calls it "the minimum desired distance between the agents"): the
-penalty acts only on what is closer than ``d``, ``c = max(0, d - |w^j - x|)``
-elementwise. ``coupling="error"`` is the reading in which ``w`` and ``x`` are deviations
+penalty acts only on agents closer than ``d_min`` in the plane,
+
+.. math::
+
+    c = \\max(0,\\, d_{\\min} - \\|p_w - p_x\\|)\\,
+        \\Big[\\tfrac{p_w - p_x}{\\|p_w - p_x\\|};\\ 0\\Big],
+
+with ``p`` the position ``(chi, y)``: the shortfall of the *distance*, along the
+line joining the two agents, weighted by ``Q``. It is exactly zero whenever the
+two agents are at least ``d_min`` apart, whatever their coordinates.
+``d_min`` is ``min_distance``; by default the length ``||(d_1, d_2)||`` of the
+printed offset's position part (``3 sqrt 2`` for ``d = [3, 3, 0]``).
+``coupling="error"`` is the reading in which ``w`` and ``x`` are deviations
 from the agents' own desired states, ``(w^j - w^j_{des}) - (x - x^i_{des}) + d``
 (see the chapter's page). The terminal set is open in the thesis; here
 ``X_f = X`` with the terminal cost ``P = terminal_weight S``: no terminal
@@ -133,6 +144,9 @@ class CooperativeNMPC:
         The coordinates of ``w - x + d`` (see the module docstring).
     terminal_weight : float
         ``P = terminal_weight S`` (>= 0).
+    min_distance : float, optional
+        ``d_min`` of ``coupling="min-distance"`` (> 0); default ``||(d_1, d_2)||``. Refused
+        with the other couplings, which do not use it.
     settings : NMPCSettings, optional
 
     Attributes
@@ -145,7 +159,8 @@ class CooperativeNMPC:
 
     def __init__(self, dt: float, N: int, S, R, Q, d, target, n_neighbours: int, u_bar, *,
                  neighbour_targets: Sequence | None = None, coupling: str = "absolute",
-                 terminal_weight: float = 1.0, settings: NMPCSettings | None = None) -> None:
+                 terminal_weight: float = 1.0, min_distance: float | None = None,
+                 settings: NMPCSettings | None = None) -> None:
         self.dt = positive_scalar("dt", dt)
         self.N = positive_int("N", N)
         if self.N < 2:
@@ -171,6 +186,14 @@ class CooperativeNMPC:
         else:
             offsets = [np.zeros(_N_X)] * p
         self.terminal_weight = positive_scalar("terminal_weight", terminal_weight, allow_zero=True)
+        if coupling == "min-distance":
+            d_min = float(np.linalg.norm(self.d[:2])) if min_distance is None else min_distance
+            self.min_distance = positive_scalar("min_distance", d_min)
+        elif min_distance is not None:
+            raise ValueError(f"min_distance is used only with coupling='min-distance', not {coupling!r}; "
+                             "drop it or choose that coupling")
+        else:
+            self.min_distance = None
         f = unicycle_step(self.dt)
         self.f = f
         nz = _N_X + p * (_N_X + _N_U)
@@ -191,9 +214,11 @@ class CooperativeNMPC:
             e = x - xd
             cost = ca.mtimes([e.T, S_, e]) + ca.mtimes([u.T, R_, u])
             for j in range(p):
-                if self.coupling == "min-distance":   # penalise only what is closer than d
-                    gap = ca.sqrt((w[j] - x) ** 2 + 1e-6)
-                    c = ca.fmax(0, d_ - gap)
+                if self.coupling == "min-distance":   # the distance's shortfall below d_min
+                    dp = w[j][0:2] - x[0:2]
+                    dist = ca.sqrt(ca.sumsqr(dp) + 1e-12)
+                    shortfall = ca.fmax(0, self.min_distance - dist)
+                    c = ca.vertcat(shortfall * dp / dist, 0)
                 else:
                     c = w[j] - ca.DM(offsets[j]) - x + d_
                 cost += ca.mtimes([c.T, Q_, c])

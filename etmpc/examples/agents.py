@@ -41,7 +41,7 @@ class AgentsParameters:
 
     dt: float = parameter(0.1, "Sampling period [s].", _PRINTED)
     N: int = parameter(10, "Horizon N^i (every agent).",
-                       "chosen here (not printed): 1 s; keeps 3 agents x 200 steps within the page's time budget")
+                       "chosen here (not printed): 1 s; keeps 3 agents x 250 steps within the page's time budget")
     steps: int = parameter(
         250, "Simulated steps.",
         "chosen here (not printed): 25 s, longer than the 21.9 s of a feasible turn-drive-turn motion of "
@@ -67,7 +67,8 @@ class AgentsParameters:
                            "team in which all agents cooperate")
     coupling: str = parameter(
         "absolute", "Reading of (w - x + d)'Q(w - x + d): 'absolute' (positions as printed), 'error' "
-        "(deviations from the desired states) or 'min-distance' (only what is closer than d).",
+        "(deviations from the desired states) or 'min-distance' (only agents closer than ||(d_1, d_2)|| "
+        "= 3 sqrt 2 m in the plane, on the distance's shortfall).",
         "printed form; the coordinates are not printed, the readings are run on the page")
     terminal_weight: float = parameter(
         1.0, "Terminal cost V = terminal_weight (x - x_d)'S(x - x_d); X_f = X.",

@@ -7,11 +7,14 @@ import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .files import (EVIDENCE_KINDS_PENDING, _atomic_write, _dumps, _id_problem, _thesis_json, find_ledger_dir,
                     load_thesis_entries)
 from .verdicts import EVIDENCE_KINDS, STATUSES, Printed, Verdict, compare_number, evidence_kind_problem, not_given
+
+if TYPE_CHECKING:
+    from ..report import ResultsTable
 
 __all__ = ["Ledger", "LedgerEntry"]
 
@@ -218,6 +221,21 @@ class Ledger:
         rows = [_row(e) for e in self.entries]
         _atomic_write(self.path, _dumps(rows))
         return self.path
+
+    def table(self, width: int = 90) -> "ResultsTable":
+        """The recorded entries as a table (id, status, evidence kind, ours), for the end of a chapter page.
+
+        ``ours`` is shortened to ``width`` characters (the ledger page has it whole).
+        """
+        from ..report import ResultsTable
+
+        def short(value: Any) -> str:
+            text = value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+            return text if len(text) <= width else text[:width - 3] + "..."
+
+        return ResultsTable(("entry", "status", "evidence", "ours"),
+                            [(e.id, e.status, (e.check or {}).get("evidence_kind") or "not declared yet",
+                              short(e.ours)) for e in self.entries])
 
     def summary(self) -> dict[str, int]:
         """Counts per status of the recorded entries."""

@@ -5,6 +5,8 @@ function                  thesis
 ========================  ============================================
 :func:`lti_iss_gains`     alpha, gamma behind (2.15)
 :func:`event_threshold`   mu of (2.16), as printed and corrected
+:func:`mu_bracket`        the bracket of (2.16) without sigma
+:data:`MU_VARIANTS`       (2.16) as printed and its formula readings
 :func:`error_closed_form` e(k) by (2.19)-(2.20), as printed and corrected
 :func:`state_closed_form` x(k) by (2.17)-(2.18)
 :func:`k_star`            k* of (2.21)
@@ -22,6 +24,7 @@ control problem is solved here.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -32,6 +35,8 @@ from ._common import FORMS, Form
 
 __all__ = [
     "ISSGains",
+    "MU_VARIANTS",
+    "mu_bracket",
     "error_closed_form",
     "event_threshold",
     "first_step_error_ratio_range",
@@ -115,6 +120,41 @@ def lti_iss_gains(A, B, K, P, Q, *, norm=2) -> ISSGains:
     return ISSGains(alpha=lam / 2, gamma=2 * M**2 / lam + N, lambda_min_Q=lam, cross_norm=M, quad_norm=N)
 
 
+def mu_bracket(M: float, N: float, lam: float, c4: float = 4.0, c2: float = 2.0) -> float:
+    """``c4 M^2 / lambda^2 + c2 N / lambda``: the bracket of (2.16) without ``sigma``.
+
+    ``M = ||(A+BK)'PBK||``, ``N = ||K'B'PBK||``, ``lambda = lambda_min(Q)``; the printed
+    factors are ``c4 = 4``, ``c2 = 2`` (``alpha`` with its ``1/2``).
+
+    Raises
+    ------
+    ValueError
+        If ``lam`` is not positive ((2.16) is undefined).
+
+    Examples
+    --------
+    >>> mu_bracket(1.0, 1.0, 2.0)
+    2.0
+    """
+    if not lam > 0:
+        raise ValueError(f"lambda_min = {lam:.3g} is not positive: (2.16) is undefined")
+    return c4 * M**2 / lam**2 + c2 * N / lam
+
+
+#: (2.16) as printed and the readings of its formula, each ``f(M, N, lambda, sigma)``
+#: (:func:`mu_bracket`); the first is the printed one, the second the rule (2.8) with
+#: the gains of (2.15) (what :func:`event_threshold` returns by default).
+MU_VARIANTS: dict[str, Callable[[float, float, float, float], float]] = {
+    "(2.16) as printed, exponent -1": lambda M, N, lam, s: s / mu_bracket(M, N, lam),
+    "with the square root of (2.8)": lambda M, N, lam, s: np.sqrt(s / mu_bracket(M, N, lam)),
+    "sigma multiplying, not dividing": lambda M, N, lam, s: 1 / (s * mu_bracket(M, N, lam)),
+    "sigma multiplying, with the root": lambda M, N, lam, s: 1 / np.sqrt(s * mu_bracket(M, N, lam)),
+    "sigma outside the root": lambda M, N, lam, s: s / np.sqrt(mu_bracket(M, N, lam)),
+    "alpha without its 1/2 (factors 2, 1)": lambda M, N, lam, s: s / mu_bracket(M, N, lam, 2.0, 1.0),
+    "alpha without its 1/2, with the root": lambda M, N, lam, s: np.sqrt(s / mu_bracket(M, N, lam, 2.0, 1.0)),
+}
+
+
 def event_threshold(gains: ISSGains, sigma: float, form: Form = "corrected") -> float:
     """The event-trigger constant ``mu`` of (2.16): update when ``||e|| <= mu ||x||`` fails.
 
@@ -165,10 +205,10 @@ def event_threshold(gains: ISSGains, sigma: float, form: Form = "corrected") -> 
     check_instance("gains", gains, ISSGains)
     s = check_sigma(sigma)
     lam, M, N = gains.lambda_min_Q, gains.cross_norm, gains.quad_norm
-    X = 4 * M**2 / (s * lam**2) + 2 * N / (s * lam)
-    if X == 0:
+    if mu_bracket(M, N, lam) == 0:
         raise ValueError("the error does not enter the loop (BK = 0): no event threshold is needed, mu is unbounded")
-    return float(1 / X) if form == "printed" else float(X**-0.5)
+    variant = "(2.16) as printed, exponent -1" if form == "printed" else "with the square root of (2.8)"
+    return float(MU_VARIANTS[variant](M, N, lam, s))
 
 
 def state_closed_form(A, B, K, x_i, k: int) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -13,6 +13,7 @@ from ..._validation import check_choice, check_sigma
 from ...analysis import Axis, Choice, ReadingsReport, RobustVerdict, explore_readings, robust_verdict
 from ...control import state_feedback
 from ...simulate import ClosedLoopResult, simulate
+from ...theory.ch02 import MU_VARIANTS
 from ...triggering import RelativeErrorTrigger
 from ._data import PrintedData, _Loop, _Loops, data_misprints, printed_data
 
@@ -23,24 +24,8 @@ __all__ = ["MU_FORMULAS", "Pattern", "explore_mu", "explore_pattern", "mu_of", "
 # ---------------------------------------------------------------- mu (2.16)
 
 
-def _x0(M: float, N: float, lam: float, c4: float = 4.0, c2: float = 2.0) -> float:
-    """``c4 ||(A+BK)'PBK||^2 / lambda^2 + c2 ||K'B'PBK|| / lambda``, the bracket of (2.16) without sigma."""
-    if not lam > 0:
-        raise ValueError(f"lambda_min = {lam:.3g} is not positive: (2.16) is undefined")
-    return c4 * M**2 / lam**2 + c2 * N / lam
-
-
-#: The formula variants of (2.16), each ``f(M, N, lambda, sigma)``; the first is the printed one.
-#: ``M = ||(A+BK)'PBK||``, ``N = ||K'B'PBK||``.
-MU_FORMULAS: dict[str, Callable[[float, float, float, float], float]] = {
-    "(2.16) as printed, exponent -1": lambda M, N, lam, s: s / _x0(M, N, lam),
-    "with the square root of (2.8)": lambda M, N, lam, s: np.sqrt(s / _x0(M, N, lam)),
-    "sigma multiplying, not dividing": lambda M, N, lam, s: 1 / (s * _x0(M, N, lam)),
-    "sigma multiplying, with the root": lambda M, N, lam, s: 1 / np.sqrt(s * _x0(M, N, lam)),
-    "sigma outside the root": lambda M, N, lam, s: s / np.sqrt(_x0(M, N, lam)),
-    "alpha without its 1/2 (factors 2, 1)": lambda M, N, lam, s: s / _x0(M, N, lam, 2.0, 1.0),
-    "alpha without its 1/2, with the root": lambda M, N, lam, s: np.sqrt(s / _x0(M, N, lam, 2.0, 1.0)),
-}
+#: The formula variants of (2.16) live with the formula: :data:`etmpc.theory.ch02.MU_VARIANTS`.
+MU_FORMULAS = MU_VARIANTS
 
 _NORMS = {"2 (induced)": 2, "Frobenius": "fro", "1": 1, "inf": np.inf}
 #: The eigenvalue of (2.16): which matrix (``Q~`` of (2.42) or the LQR weight ``Q``)
