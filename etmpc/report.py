@@ -18,7 +18,7 @@ import html
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-__all__ = ["ResultsTable", "fmt_small", "glue_text"]
+__all__ = ["ResultsTable", "fmt_small", "glue_table", "glue_text"]
 
 
 def fmt_small(value: float, *, scale: float = 1.0, rel_floor: float = 1e-12, floor: float | None = None,
@@ -79,6 +79,25 @@ def glue_text(name: str, value: Any, spec: str | None = None) -> str:
     if get_ipython() is not None and type(get_ipython()).__name__ != "TerminalInteractiveShell":
         glue(name, text, display=False)
     return text
+
+
+def glue_table(name: str, table: "ResultsTable") -> "ResultsTable":
+    """Glue ``table`` under ``name`` (``{glue} name`` in a markdown cell shows it); return it.
+
+    Outside a Jupyter kernel only the table is returned.
+    """
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"name must be an identifier, got {name!r}")
+    if not isinstance(table, ResultsTable):
+        raise TypeError(f"table must be a ResultsTable, got {type(table).__name__}")
+    try:
+        from IPython import get_ipython
+        from myst_nb import glue
+    except ImportError:  # pragma: no cover - myst-nb is a book dependency
+        return table
+    if get_ipython() is not None and type(get_ipython()).__name__ != "TerminalInteractiveShell":
+        glue(name, table, display=False)
+    return table
 
 
 @dataclass(frozen=True)

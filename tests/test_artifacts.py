@@ -176,7 +176,7 @@ def test_registry():
     assert spec.run is ch07_scheme_run and spec.failed_if is left_X
     assert spec.grid_dict == {"scheme": ["time-triggered", "event-triggered", "self-triggered",
                                          "self-triggered, sharp"]}
-    assert spec.seeds == (0, 1, 2) and spec.n_runs == 12
+    assert spec.seeds == tuple(range(20)) and spec.n_runs == 80   # a perturbed result: >= 20 seeds
     assert left_X({"margin": -0.1}) == "left X" and left_X({"margin": 0.0}) is None
 
 

@@ -246,3 +246,15 @@ def test_the_chapter_table_shows_every_entry_shortened(tmp_ledger):
     assert [r[:2] for r in t.rows] == [("ch09.x", "reproduced"), ("ch09.y", "qualitative-mismatch")]
     assert len(t.rows[1][3]) == 30 and t.rows[1][3].endswith("...")
     assert "<table" in t._repr_html_() and "| --- |" not in t._repr_html_()
+
+
+def test_the_status_table_counts_inputs_and_identities_apart(tmp_ledger):
+    from etmpc import glue_table
+    led = Ledger(9, tmp_ledger)
+    led.record("ch09.x", ours="as printed", verdict=claim(True, "by algebra"), evidence_kind="identity")
+    led.record("ch09.y", ours="every step", verdict=claim(False, "checked"), evidence_kind="experiment")
+    t = led.status_table()
+    assert t.rows == (("qualitative-mismatch", "1"), ("identities (not counted)", "1"))
+    assert glue_table("status", t) is t                 # outside a kernel: returned, nothing glued
+    with pytest.raises(TypeError, match="ResultsTable"):
+        glue_table("status", {"a": 1})

@@ -264,3 +264,15 @@ def test_dask_backend_without_a_cluster_says_how(cluster):
     with distributed.Client(cluster.scheduler.address):                # now the default client
         on_default = run_sweep(run, {"a": [1, 2]}, seeds=2, backend="dask")
     assert on_default.equals(run_sweep(run, {"a": [1, 2]}, seeds=2, backend="serial"))
+
+
+def test_every_perturbed_sweep_has_at_least_20_seeds():
+    """A perturbed result comes over at least 20 seeds (the developers' guide); a sweep at one
+    representative seed (the readings) is not a perturbed result."""
+    from etmpc.examples.sweeps import SWEEPS
+    not_perturbed = {   # seeds that are not disturbances, with the reason
+        "ch02_thm2_choices": "sampling seeds of the constant estimates; the LTI runs are deterministic",
+    }
+    for name, spec in SWEEPS.items():
+        if len(spec.seeds) > 1 and name not in not_perturbed:
+            assert len(spec.seeds) >= 20, f"{name}: {len(spec.seeds)} seeds"

@@ -11,7 +11,7 @@ CONFIGS = [dict(bound=b, target_offset=o) for b in ("lipschitz", "exact") for o 
 
 def test_registered():
     assert {"ch04_readings", "ch04_savings"} <= set(SWEEPS)
-    assert SWEEPS["ch04_readings"].n_runs == 6 and SWEEPS["ch04_savings"].seeds == tuple(range(10))
+    assert SWEEPS["ch04_readings"].n_runs == 6 and SWEEPS["ch04_savings"].seeds == tuple(range(20))
 
 
 def test_reading_run_refuses_another_seed():

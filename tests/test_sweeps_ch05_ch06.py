@@ -16,10 +16,10 @@ def test_registered(name):
 
 def test_grids_are_those_of_the_pages():
     assert SWEEPS["ch05_gamma_sigma"].grid_dict == {"gamma": [0.003, 0.01, 0.03, 0.1]}
-    assert SWEEPS["ch05_gamma_sigma"].seeds == tuple(range(5))
+    assert SWEEPS["ch05_gamma_sigma"].seeds == tuple(range(20))
     assert SWEEPS["ch05_seeds"].seeds == tuple(range(20))
     assert SWEEPS["ch06_schemes"].grid_dict == {"scheme": list(sweeps_ch06.CH06_SCHEMES)}
-    assert SWEEPS["ch06_schemes"].seeds == tuple(range(10))
+    assert SWEEPS["ch06_schemes"].seeds == tuple(range(20))
 
 
 def test_bad_case_and_scheme_are_named():

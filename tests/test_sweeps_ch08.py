@@ -11,7 +11,7 @@ CONFIGS = [dict(coupling=c, omega_bar=w, graph=g) for c in sweeps_ch08.CH08_COUP
 
 def test_registered():
     assert {"ch08_readings", "ch08_savings"} <= set(SWEEPS)
-    assert SWEEPS["ch08_readings"].n_runs == 12 and SWEEPS["ch08_savings"].seeds == (0, 1, 2, 3)
+    assert SWEEPS["ch08_readings"].n_runs == 12 and SWEEPS["ch08_savings"].seeds == tuple(range(20))
 
 
 def test_reading_run_refuses_another_seed():

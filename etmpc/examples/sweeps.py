@@ -104,7 +104,7 @@ SWEEPS: dict[str, SweepSpec] = {
         SweepSpec("ch03_pwa_seeds", ch03_pwa_run, {"case": ["perturbed"]}, seeds=20,
                   headline={"case": "perturbed"}, metrics=_PERTURBED, failed_if=_runs.left_X,
                   page="book/ch03_event_based_nmpc_discrete_time.ipynb"),
-        SweepSpec("ch07_schemes", ch07_scheme_run, {"scheme": list(VEHICLE_CT_SCHEMES)}, seeds=3,
+        SweepSpec("ch07_schemes", ch07_scheme_run, {"scheme": list(VEHICLE_CT_SCHEMES)}, seeds=20,
                   headline={"scheme": "self-triggered"},
                   metrics=("solves", "cost", "final distance", "margin", "fallbacks"), failed_if=left_X,
                   page="book/ch07_self_triggered_nonholonomic.ipynb"),

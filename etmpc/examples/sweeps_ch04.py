@@ -82,7 +82,7 @@ SPECS: tuple[SweepSpec, ...] = (
     SweepSpec("ch04_readings", ch04_reading_run,
               {"bound": list(CH04_BOUNDS), "target_offset": list(CH04_TARGET_OFFSETS)}, seeds=(_READINGS_SEED,),
               headline={"bound": "lipschitz", "target_offset": 20.0}, page=_PAGE),
-    SweepSpec("ch04_savings", ch04_savings_run, {"case": ["perturbed"]}, seeds=10,
+    SweepSpec("ch04_savings", ch04_savings_run, {"case": ["perturbed"]}, seeds=20,
               headline={"case": "perturbed"}, page=_PAGE),
 )
 """This chapter's sweeps."""

@@ -71,7 +71,7 @@ SEEDS_SPEC = SweepSpec("ch05_seeds", ch05_seed_run, {"case": [CH05_CASE]}, seeds
                        metrics=_seed_metric_names(), page="book/ch05_aperiodic_mpc_perturbation.ipynb")
 """Section 5.5 over 20 perturbed seeds (one run: the five closed loops of :func:`ch05_seed_run`)."""
 
-GAMMA_SIGMA_SPEC = SweepSpec("ch05_gamma_sigma", ch05_gamma_run, {"gamma": list(CH05_GAMMAS)}, seeds=5,
+GAMMA_SIGMA_SPEC = SweepSpec("ch05_gamma_sigma", ch05_gamma_run, {"gamma": list(CH05_GAMMAS)}, seeds=20,
                              headline={"gamma": 0.03}, metrics=_gamma_metric_names(CH05_SIGMAS),
                              page="book/ch05_aperiodic_mpc_perturbation.ipynb")
 """The sweep beyond the thesis: ``gamma`` of :data:`CH05_GAMMAS`, each with the ``sigma`` of :data:`CH05_SIGMAS`."""

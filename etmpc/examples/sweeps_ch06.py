@@ -45,7 +45,7 @@ def left_X_margin(metrics: Mapping[str, Any]) -> str | None:
 
 
 SPECS: tuple[SweepSpec, ...] = (
-    SweepSpec("ch06_schemes", ch06_scheme_run, {"scheme": list(CH06_SCHEMES)}, seeds=10,
+    SweepSpec("ch06_schemes", ch06_scheme_run, {"scheme": list(CH06_SCHEMES)}, seeds=20,
               headline={"scheme": "(6.19) derived"}, metrics=_METRICS, failed_if=left_X_margin,
               page="book/ch06_event_based_nmpc_continuous_time.ipynb"),
 )

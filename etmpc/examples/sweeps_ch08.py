@@ -112,7 +112,7 @@ SPECS: tuple[SweepSpec, ...] = (
               seeds=(_READINGS_SEED,), headline={"coupling": "absolute", "omega_bar": 0.1, "graph": "complete"},
               metrics=("solves", "messages", "cost", "min_distance", "worst_final_error", "converged",
                        "collision_free"), page=_PAGE),
-    SweepSpec("ch08_savings", ch08_savings_run, {"case": ["perturbed"]}, seeds=4, headline={"case": "perturbed"},
+    SweepSpec("ch08_savings", ch08_savings_run, {"case": ["perturbed"]}, seeds=20, headline={"case": "perturbed"},
               metrics=_SAVINGS, page=_PAGE),
 )
 """This chapter's sweeps."""

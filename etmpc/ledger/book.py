@@ -237,6 +237,24 @@ class Ledger:
                             [(e.id, e.status, (e.check or {}).get("evidence_kind") or "not declared yet",
                               short(e.ours)) for e in self.entries])
 
+    def status_table(self) -> "ResultsTable":
+        """Counts per status of the recorded entries, inputs and identities apart (the box atop a page).
+
+        Entries whose evidence kind is ``input`` or ``identity`` are not evidence and are
+        counted in rows of their own, as on the ledger page.
+        """
+        from ..report import ResultsTable
+
+        kind = lambda e: (e.check or {}).get("evidence_kind")  # noqa: E731
+        counted = [e for e in self._entries.values() if kind(e) not in ("input", "identity")]
+        rows = [(s, str(sum(e.status == s for e in counted))) for s in STATUSES
+                if any(e.status == s for e in counted)]
+        for label, k in (("inputs (not counted)", "input"), ("identities (not counted)", "identity")):
+            n = sum(kind(e) == k for e in self._entries.values())
+            if n:
+                rows.append((label, str(n)))
+        return ResultsTable(("status", "entries"), rows)
+
     def summary(self) -> dict[str, int]:
         """Counts per status of the recorded entries."""
         counts = {s: 0 for s in STATUSES}

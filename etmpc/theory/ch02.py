@@ -120,11 +120,12 @@ def lti_iss_gains(A, B, K, P, Q, *, norm=2) -> ISSGains:
     return ISSGains(alpha=lam / 2, gamma=2 * M**2 / lam + N, lambda_min_Q=lam, cross_norm=M, quad_norm=N)
 
 
-def mu_bracket(M: float, N: float, lam: float, c4: float = 4.0, c2: float = 2.0) -> float:
+def mu_bracket(M: float, N: float, lam: float, alpha_half: bool = True) -> float:
     """``c4 M^2 / lambda^2 + c2 N / lambda``: the bracket of (2.16) without ``sigma``.
 
     ``M = ||(A+BK)'PBK||``, ``N = ||K'B'PBK||``, ``lambda = lambda_min(Q)``; the printed
-    factors are ``c4 = 4``, ``c2 = 2`` (``alpha`` with its ``1/2``).
+    factors ``c4 = 4``, ``c2 = 2`` come with ``alpha = lambda_min(Q) r^2 / 2`` of (2.15);
+    ``alpha_half=False`` reads ``alpha`` without its ``1/2`` (``c4 = 2``, ``c2 = 1``).
 
     Raises
     ------
@@ -138,6 +139,7 @@ def mu_bracket(M: float, N: float, lam: float, c4: float = 4.0, c2: float = 2.0)
     """
     if not lam > 0:
         raise ValueError(f"lambda_min = {lam:.3g} is not positive: (2.16) is undefined")
+    c4, c2 = (4.0, 2.0) if alpha_half else (2.0, 1.0)
     return c4 * M**2 / lam**2 + c2 * N / lam
 
 
@@ -150,8 +152,8 @@ MU_VARIANTS: dict[str, Callable[[float, float, float, float], float]] = {
     "sigma multiplying, not dividing": lambda M, N, lam, s: 1 / (s * mu_bracket(M, N, lam)),
     "sigma multiplying, with the root": lambda M, N, lam, s: 1 / np.sqrt(s * mu_bracket(M, N, lam)),
     "sigma outside the root": lambda M, N, lam, s: s / np.sqrt(mu_bracket(M, N, lam)),
-    "alpha without its 1/2 (factors 2, 1)": lambda M, N, lam, s: s / mu_bracket(M, N, lam, 2.0, 1.0),
-    "alpha without its 1/2, with the root": lambda M, N, lam, s: np.sqrt(s / mu_bracket(M, N, lam, 2.0, 1.0)),
+    "alpha without its 1/2 (factors 2, 1)": lambda M, N, lam, s: s / mu_bracket(M, N, lam, alpha_half=False),
+    "alpha without its 1/2, with the root": lambda M, N, lam, s: np.sqrt(s / mu_bracket(M, N, lam, alpha_half=False)),
 }
 
 
