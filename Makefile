@@ -69,7 +69,7 @@ reproduce: $(STAMP)
 
 # Mutation score of the formula-level ledger checks (book/_tools/mutants.py): seeded mutations of
 # the thesis formulas in etmpc/theory/, each chapter notebook re-executed under each one ->
-# book/results/mutants.json, shown on the ledger page. About 15 min on 2 workers.
+# book/results/mutants.json, shown on the ledger page. Every mutant: about 30 min on 2 workers.
 # MUTANTS_ARGS="--chapters 2 --budget 5" etc.
 MUTANTS_ARGS ?=
 mutants: $(STAMP)

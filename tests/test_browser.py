@@ -484,10 +484,10 @@ if (HTML_DIR / "book" / "ledger.html").is_file():
             shown = page.eval_on_selector_all(f"{rows}:not([hidden])", "rs => rs.map(r => r.textContent)")
             assert 1 <= len(shown) < total and all("ch02.mu" in t for t in shown)
             page.fill(".ledger-filter input[type=search]", "")
-            page.select_option(".ledger-filter select", "reproduced")
+            page.select_option(".ledger-filter select[aria-label='show one status']", "reproduced")
             st = page.eval_on_selector_all(f"{rows}:not([hidden]) .ledger-status", "es => es.map(e => e.textContent)")
             assert st and set(st) == {"reproduced"}
-            page.select_option(".ledger-filter select", "")
+            page.select_option(".ledger-filter select[aria-label='show one status']", "")
             assert page.locator(f"{rows}:not([hidden])").count() == total
             page.click("table.ledger-entries thead th >> nth=3")     # sort by status
             st = page.eval_on_selector_all(f"{rows} .ledger-status", "es => es.map(e => e.textContent)")
@@ -498,5 +498,20 @@ if (HTML_DIR / "book" / "ledger.html").is_file():
                 row = page.eval_on_selector(f"#ledger-chapter-{ch}", "el => (el.closest('tr') || {}).id || null")
                 assert row is not None and row.startswith(f"ledger-ch{ch:02d}-"), (
                     f"#ledger-chapter-{ch} is not in a row of Chapter {ch} (it is in {row!r})")
+            # the chapter menu, and the filters in the address
+            page.select_option(".ledger-filter select[aria-label='show one chapter']", "2")
+            ids = page.eval_on_selector_all(f"{rows}:not([hidden])", "rs => rs.map(r => r.id)")
+            assert ids and all(i.startswith("ledger-ch02-") for i in ids)
+            assert "chapter=2" in page.url
+            page.goto(f"{base_url}/book/ledger.html?status=differs&chapter=2", wait_until="domcontentloaded",
+                      timeout=deadline.remaining_ms())
+            page.wait_for_selector(".ledger-filter", timeout=deadline.remaining_ms())
+            shown = page.eval_on_selector_all(
+                f"{rows}:not([hidden])", "rs => rs.map(r => [r.id, r.querySelector('.ledger-status').textContent])")
+            assert shown and all(i.startswith("ledger-ch02-") and st == "differs" for i, st in shown)
+            # a count of the summary shows its entries
+            page.click("table.ledger-summary td.ledger-count-link >> nth=0")
+            status = page.eval_on_selector(".ledger-filter select[aria-label='show one status']", "s => s.value")
+            assert status and f"status={status}" in page.url
         finally:
             context.close()

@@ -85,9 +85,9 @@ class MutationScore(SphinxDirective):
                                   f"formula-level claims ({report['score']:.0%}) are killed")
         para += nodes.Text(
             f" by at least one of {n_mut} mutations of the thesis formulas (chapters {chapters}; "
-            f"seed {report['seed']}, at most {report['budget']} mutants per chapter, operators "
-            f"{', '.join(report['operators'])}; "
-            + "; ".join(f"chapter {ch} at commit {d['commit']}, {d['wall_s']} s of notebook runs"
+            f"seed {report['seed']}, operators {', '.join(report['operators'])}; "
+            + "; ".join(f"chapter {ch}: {len(d['mutants'])} of the {d['candidates']} mutants of the "
+                        f"functions it runs, at commit {d['commit']}, {d['wall_s']} s of notebook runs"
                         for ch, d in report["chapters"].items()) + ").")
         out = [para]
         insensitive = [c for d in report["chapters"].values() for c in d["insensitive"]]

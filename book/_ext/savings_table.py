@@ -38,10 +38,13 @@ def check_savings(folder) -> None:
             raise LedgerError(f"the savings files ({folder}) are invalid:\n  " + "\n  ".join(problems))
 
 
-def _spread(v, spec: str = ".3g") -> str:
+def _spread(v, spec: str = ".3g", runs: int = 2) -> str:
+    """``median [min, max]``; one value when there is one run (a range of one run says nothing)."""
     if v is None:
         return "—"
     med, lo, hi = v
+    if runs == 1:
+        return f"{med:{spec}}"
     return f"{med:{spec}} [{lo:{spec}}, {hi:{spec}}]"
 
 
@@ -72,11 +75,12 @@ class SavingsTable(SphinxDirective):
                 head += nodes.Text(f" — {r.scheme} vs {r.baseline}")
                 cells = [[head] + ([nodes.paragraph(text=r.note)] if r.note else []),
                          f"{r.seeds} × {r.steps} steps",
-                         f"{_spread(r.solves, '.4g')} vs {_spread(r.baseline_solves, '.4g')}",
+                         f"{_spread(r.solves, '.4g', r.seeds)} vs {_spread(r.baseline_solves, '.4g', r.seeds)}",
                          f"{100 * r.saved:.0f} %",
                          "—" if r.messages is None else
-                         f"{_spread(r.messages, '.4g')} vs {_spread(r.baseline_messages, '.4g')}",
-                         _spread(r.cost_ratio, ".4f"), str(r.failures)]
+                         f"{_spread(r.messages, '.4g', r.seeds)} vs "
+                         f"{_spread(r.baseline_messages, '.4g', r.seeds)}",
+                         _spread(r.cost_ratio, ".4f", r.seeds), str(r.failures)]
                 table_rows.append(cells)
             out.append(_table(("comparison", "runs", "OCP solves", "saved", "messages", "cost ratio",
                                "failures"), table_rows, (4, 1, 3, 1, 3, 2, 1),

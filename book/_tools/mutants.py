@@ -27,10 +27,10 @@ The mutations (``OPERATORS``), each at one site of one function:
 Only functions that the unmutated notebook executes are mutated (found by a
 profile hook in the baseline run), validation code (a test whose branch raises,
 ``raise``, ``assert``, the argument checks of ``etmpc._validation``, f-strings,
-docstrings) and constants used as indices are left alone. The sample is drawn
-per chapter with a seeded generator, round-robin
-over the executed functions, so that every function gets a mutant before any
-gets a second.
+docstrings) and constants used as indices are left alone. By default every
+mutant of those functions runs. With ``--budget`` a sample is drawn per chapter
+with a seeded generator, round-robin over the executed functions, so that every
+function gets a mutant before any gets a second.
 
 A mutation is applied in the kernel, before the notebook's first cell: the
 mutated function is compiled into its module and every reference to the old
@@ -48,8 +48,8 @@ declared yet are not scored.
 
 Usage::
 
-    python book/_tools/mutants.py                 # chapters 2 and 3, the default budget
-    python book/_tools/mutants.py --chapters 2 --budget 5 --jobs 1
+    python book/_tools/mutants.py                 # chapters 2 and 3, every mutant (about 30 min)
+    python book/_tools/mutants.py --chapters 2 --budget 5 --jobs 1   # a seeded sample of 5
 
 Writes ``book/results/mutants.json`` (the ledger page shows its score): the
 chapters run replace theirs, the others are kept; each chapter records the hash
@@ -83,7 +83,7 @@ OUT = BOOK / "results" / "mutants.json"
 OPERATORS = ("sign", "factor", "drop", "swap")
 FORMULA_KINDS = ("derivation", "sample-in-hypothesis")
 SEED = 0
-BUDGET = 30          # mutants per chapter
+BUDGET = None        # mutants per chapter: None runs every one (no sample, no choice to declare)
 TIMEOUT_S = 180      # per cell (the longest cell of Chapters 2-3 takes about 20 s)
 
 # chapter -> (notebook, theory modules whose formulas it evaluates)
@@ -426,16 +426,21 @@ def run_notebook(chapter: int, mutant: Mutant | None, *, profile: bool = False,
 # the sample, the score
 # --------------------------------------------------------------------------
 
-def select(chapter: int, called: tuple, budget: int, seed: int = SEED) -> list[Mutant]:
-    """Up to ``budget`` mutants of the functions the notebook executed, round-robin over them (seeded)."""
+def candidates(chapter: int, called: tuple) -> dict[tuple[str, str], list[Mutant]]:
+    """The mutants of the functions the notebook executed, per ``(module, function)``."""
     _, modules = CHAPTERS[chapter]
-    called_units = {(f, q) for f, q in called}
     by_unit: dict[tuple[str, str], list[Mutant]] = {}
     for mod in modules:
         rel = str(_module_path(mod))
         for m in sites(mod):
-            if any(rel.endswith(f) and (q == m.qualname) for f, q in called_units):
+            if any(rel.endswith(f) and (q == m.qualname) for f, q in called):
                 by_unit.setdefault((mod, m.qualname), []).append(m)
+    return by_unit
+
+
+def select(chapter: int, called: tuple, budget: int, seed: int = SEED) -> list[Mutant]:
+    """Up to ``budget`` mutants of the functions the notebook executed, round-robin over them (seeded)."""
+    by_unit = candidates(chapter, called)
     rng = np.random.default_rng([seed, chapter])
     units = sorted(by_unit)
     rng.shuffle(units)
@@ -503,7 +508,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--chapters", default=",".join(map(str, DEFAULT_CHAPTERS)),
                     help="comma-separated chapter numbers (default: %(default)s)")
-    ap.add_argument("--budget", type=int, default=BUDGET, help="mutants per chapter (default: %(default)s)")
+    ap.add_argument("--budget", type=int, default=BUDGET,
+                    help="at most this many mutants per chapter, a seeded sample (default: all of them)")
     ap.add_argument("--seed", type=int, default=SEED)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=OUT)
@@ -512,14 +518,14 @@ def main(argv: list[str] | None = None) -> int:
     for ch in chapters:
         if ch not in CHAPTERS:
             ap.error(f"--chapters: no theory module is mapped for chapter {ch}; known: {sorted(CHAPTERS)}")
-    if a.budget < 1:
+    if a.budget is not None and a.budget < 1:
         ap.error("--budget must be >= 1")
     t0 = time.perf_counter()
     # the chapters run now replace theirs in the file; the others are kept (each with its own hash)
     old = json.loads(a.out.read_text(encoding="utf-8")) if a.out.is_file() else {}
-    if old and (old.get("seed"), old.get("budget"), old.get("operators")) != (a.seed, a.budget, list(OPERATORS)):
+    if old and (old.get("seed"), old.get("operators")) != (a.seed, list(OPERATORS)):
         old = {}
-    report = {"seed": a.seed, "budget": a.budget, "operators": list(OPERATORS),
+    report = {"seed": a.seed, "operators": list(OPERATORS),
               "chapters": {k: v for k, v in old.get("chapters", {}).items() if int(k) not in chapters}}
     for ch in chapters:
         base = run_notebook(ch, None, profile=True)
@@ -530,7 +536,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"chapter {ch}: the unmutated run does not reproduce the ledger: errors {base.errors}, "
                   f"statuses (recorded, run) {diff}", file=sys.stderr)
             return 1
-        chosen = select(ch, base.called, a.budget, a.seed)
+        n_cand = sum(len(v) for v in candidates(ch, base.called).values())
+        chosen = select(ch, base.called, n_cand if a.budget is None else a.budget, a.seed)
         print(f"chapter {ch}: baseline {base.seconds} s, {len(base.called)} theory functions executed, "
               f"{len(chosen)} mutants", flush=True)
         with ProcessPoolExecutor(max_workers=a.jobs) as pool:
@@ -545,6 +552,7 @@ def main(argv: list[str] | None = None) -> int:
                           "errors": list(o.errors)} for m, o in results]
         sc["functions_executed"] = len(base.called)
         sc["theory_hash"], sc["commit"] = theory_hash([ch]), _commit()
+        sc["budget"], sc["candidates"] = a.budget, sum(len(v) for v in candidates(ch, base.called).values())
         sc["wall_s"] = round(sum(o.seconds for _, o in results) + base.seconds)
         report["chapters"][str(ch)] = sc
     n = sum(c["n_claims"] for c in report["chapters"].values())
