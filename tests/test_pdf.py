@@ -8,7 +8,7 @@ is extracted with pypdf and checked:
   ``.md``: first heading outside front matter and code fences), is both in the
   PDF's outline (bookmarks, made by Chromium from the headings) and in the text;
 * no TeX nor Markdown table reached the reader as plain text: ``$$``,
-  ``\\frac``, ``\\begin{``, ``| --- |``, ``| — |``, ``$\\`` occur
+  ``\\frac``, ``\\begin{``, ``| --- |``, ``| — |`` occur
   no more often than in what the book shows verbatim (notebook code cells and
   their text outputs, code blocks of the ``.md`` pages) -- i.e. MathJax
   typeset every formula before printing.
@@ -47,7 +47,9 @@ sys.path.insert(0, str(REPO / "book" / "_tools"))
 import build_pdf  # noqa: E402 - book/_tools/build_pdf.py
 from local_browser import Deadline  # noqa: E402
 
-RAW_TEX = ("$$", "\\frac", "\\begin{", "| --- |", "| — |", "$\\")   # TeX, or a Markdown table as text
+# TeX, or a Markdown table as text. ("$\\" is checked by the browser test, which can tell
+# code from prose: in the PDF's text a signature's default label looks like prose.)
+RAW_TEX = ("$$", "\\frac", "\\begin{", "| --- |", "| — |")
 
 
 def _ci() -> bool:
