@@ -68,17 +68,22 @@ def glue_text(name: str, value: Any, spec: str | None = None) -> str:
     >>> glue_text("mu", 0.35683, ".4f")
     '0.3568'
     """
+    text = format(value, spec) if spec is not None else str(value)
+    _glue(name, text)
+    return text
+
+
+def _glue(name: str, obj: Any) -> None:
+    """myst-nb's ``glue(name, obj, display=False)`` inside a notebook kernel; nothing elsewhere."""
     if not isinstance(name, str) or not name.isidentifier():
         raise ValueError(f"name must be an identifier, got {name!r}")
-    text = format(value, spec) if spec is not None else str(value)
     try:
         from IPython import get_ipython
         from myst_nb import glue
     except ImportError:  # pragma: no cover - myst-nb is a book dependency
-        return text
+        return
     if get_ipython() is not None and type(get_ipython()).__name__ != "TerminalInteractiveShell":
-        glue(name, text, display=False)
-    return text
+        glue(name, obj, display=False)
 
 
 def glue_table(name: str, table: "ResultsTable") -> "ResultsTable":
@@ -86,17 +91,9 @@ def glue_table(name: str, table: "ResultsTable") -> "ResultsTable":
 
     Outside a Jupyter kernel only the table is returned.
     """
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ValueError(f"name must be an identifier, got {name!r}")
     if not isinstance(table, ResultsTable):
         raise TypeError(f"table must be a ResultsTable, got {type(table).__name__}")
-    try:
-        from IPython import get_ipython
-        from myst_nb import glue
-    except ImportError:  # pragma: no cover - myst-nb is a book dependency
-        return table
-    if get_ipython() is not None and type(get_ipython()).__name__ != "TerminalInteractiveShell":
-        glue(name, table, display=False)
+    _glue(name, table)
     return table
 
 
