@@ -20,29 +20,10 @@ from docutils import nodes
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
 
+from ledger_table import _table   # book/_ext: the ledger's tables, same classes and layout
+
 RESULTS = "book/results/mutants.json"
 logger = logging.getLogger(__name__)
-
-
-def _table(header, rows) -> nodes.table:
-    table = nodes.table(classes=["ledger-table", "mutation-score"])
-    group = nodes.tgroup(cols=len(header))
-    table += group
-    for _ in header:
-        group += nodes.colspec(colwidth=1)
-    thead, tbody = nodes.thead(), nodes.tbody()
-    group += thead
-    hrow = nodes.row()
-    for h in header:
-        hrow += nodes.entry("", nodes.paragraph(text=h))
-    thead += hrow
-    group += tbody
-    for r in rows:
-        row = nodes.row()
-        for cell in r:
-            row += nodes.entry("", nodes.paragraph(text=cell))
-        tbody += row
-    return table
 
 
 def summary_rows(report: dict) -> list[tuple[str, ...]]:
@@ -96,9 +77,10 @@ class MutationScore(SphinxDirective):
             p2 += nodes.emphasis(text="Insensitive checks (no mutation changed their status): ")
             p2 += nodes.Text(", ".join(insensitive) + ".")
             out.append(p2)
-        out.append(_table(("claim", "status", "killed by", "first mutation that kills it",
-                           "value moved, status kept", "errored under"),
-                          summary_rows(report)))
+        header = ("claim", "status", "killed by", "first mutation that kills it", "value moved, status kept",
+                  "errored under")
+        out.append(_table(header, summary_rows(report), (1,) * len(header),
+                          classes=("ledger-table", "mutation-score")))
         return out
 
 

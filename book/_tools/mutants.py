@@ -65,7 +65,6 @@ import hashlib
 import json
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -472,14 +471,12 @@ def theory_hash(chapters) -> str:
 
 def _commit() -> str:
     """The commit, with ``+changes`` when ``etmpc`` or ``book`` differ from it."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
-                              text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "etmpc", "book"], cwd=REPO,
-                               capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
+    from etmpc.analysis.artifacts import _git   # the sweeps' provenance reads git the same way
+
+    head = _git("rev-parse", "--short", "HEAD")
+    if not head:
         return "unknown"
-    return head + ("+changes" if dirty else "")
+    return head + ("+changes" if _git("status", "--porcelain", "--", "etmpc", "book") else "")
 
 
 def _run_one(args):
