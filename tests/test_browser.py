@@ -36,6 +36,7 @@ machine makes the test slower, not red. One Chromium serves the whole session.
 
 from __future__ import annotations
 
+import contextlib
 import http.server
 import os
 import re
@@ -142,6 +143,23 @@ def _new_context(browser, timeout_s: float, **kwargs):
     context = browser.new_context(viewport=VIEWPORT, service_workers="block", **kwargs)
     context.set_default_timeout(timeout_s * 1000)
     return context
+
+
+@contextlib.contextmanager
+def _ready_page(browser, base_url: str, rel: str, timeout_s: float, viewport: dict):
+    """A page of the book at ``viewport``, opened and ready (load, images, MathJax, fonts), closed after."""
+    deadline = Deadline.start(timeout_s)
+    context = browser.new_context(viewport=viewport, service_workers="block")
+    context.set_default_timeout(timeout_s * 1000)
+    try:
+        page = context.new_page()
+        requests = RequestTracker().attach(page)
+        page.goto(f"{base_url}/{rel}", wait_until="domcontentloaded", timeout=deadline.remaining_ms())
+        ready = wait_until_ready(page, deadline, requests)
+        assert ready.ok, ready.describe()
+        yield page
+    finally:
+        context.close()
 
 
 @pytest.fixture(scope="session")
@@ -515,3 +533,98 @@ if (HTML_DIR / "book" / "ledger.html").is_file():
             assert status and f"status={status}" in page.url
         finally:
             context.close()
+
+    def test_ledger_layout_full_width_sticky_header_and_cards(browser, base_url, timeout_s):
+        """Issue 26: the ledger uses the page's width (no empty right rail), its header stays below the
+        theme's sticky bar when the page scrolls, no formula is clipped (they scroll in their cells), long
+        notes are one click away, and below 700 px every entry is a card that fits the screen."""
+        for width in (1280, 390):
+            with _ready_page(browser, base_url, "book/ledger.html", timeout_s, {"width": width, "height": 900}) \
+                    as page:
+                info = page.evaluate(_LEDGER_LAYOUT_PROBE)
+                assert info["docWidth"] <= width + 1, f"the ledger scrolls sideways at {width} px: {info}"
+                assert info["clippedMath"] == 0, info
+                assert info["cutBadges"] == 0, info
+                assert info["clamped"] > 10 and info["buttons"] == info["clamped"], info
+                if width == 1280:
+                    assert info["tableWidth"] > 900, f"the entries table is squeezed: {info}"
+                    assert not info["rightRail"], info
+                    assert abs(info["headerTop"] - info["barBottom"]) <= 2, f"the header does not stick: {info}"
+                else:
+                    assert info["headerDisplay"] == "none" and info["rowDisplay"] == "block", info
+                    assert info["labelled"], "a card's cells do not carry their column's title"
+                # a note opens and closes
+                cell = page.locator("table.ledger-entries td.ledger-clamp >> nth=0")
+                h0 = cell.bounding_box()["height"]
+                cell.locator("button.ledger-more").click()
+                assert cell.bounding_box()["height"] > h0
+                assert cell.locator("button.ledger-more").get_attribute("aria-expanded") == "true"
+
+
+# The ledger's layout (issue 26): measured after the page's scripts ran.
+_LEDGER_LAYOUT_PROBE = r"""
+() => {
+  const t = document.querySelector('table.ledger-entries');
+  const maths = Array.from(t.querySelectorAll('span.math'));
+  const badges = Array.from(t.querySelectorAll('.ledger-status'));
+  const rail = document.querySelector('.bd-sidebar-secondary');
+  const out = {
+    docWidth: document.documentElement.scrollWidth,
+    tableWidth: t.getBoundingClientRect().width,
+    rightRail: !!rail && getComputedStyle(rail).display !== 'none' && rail.getBoundingClientRect().width > 0,
+    clippedMath: maths.filter(m => m.scrollWidth > m.clientWidth + 1
+                                   && getComputedStyle(m).overflowX !== 'auto').length,
+    cutBadges: badges.filter(b => b.getBoundingClientRect().right > innerWidth + 1).length,
+    clamped: t.querySelectorAll('td.ledger-clamp').length,
+    buttons: t.querySelectorAll('td.ledger-clamp > button.ledger-more').length,
+    headerDisplay: getComputedStyle(t.tHead).display,
+    rowDisplay: getComputedStyle(t.tBodies[0].rows[0]).display,
+    labelled: Array.from(t.tBodies[0].rows[0].cells).every(c => c.getAttribute('data-label')),
+  };
+  window.scrollTo(0, t.getBoundingClientRect().top + window.scrollY + 3000);
+  const bar = document.querySelector('.bd-header-article');
+  out.barBottom = bar ? bar.getBoundingClientRect().bottom : 0;
+  out.headerTop = t.tHead.rows[0].cells[0].getBoundingClientRect().top;
+  return out;
+}
+"""
+
+_SIDEWAYS_PROBE = r"""
+() => document.documentElement.scrollWidth
+"""
+
+
+if (HTML_DIR / "book" / "ledger.html").is_file():
+
+    @pytest.mark.parametrize("rel", ["book/ch02_event_triggered_discrete_time.html", "book/ledger.html",
+                                     "book/savings.html"])
+    def test_no_sideways_scrolling_at_390_px(rel, browser, base_url, timeout_s):
+        """Issue 26, item 6: a chapter, the ledger and the savings page fit a 390 px screen."""
+        with _ready_page(browser, base_url, rel, timeout_s, {"width": 390, "height": 844}) as page:
+            width = page.evaluate(_SIDEWAYS_PROBE)
+        assert width <= 391, f"{rel} is {width} px wide at a 390 px viewport: it scrolls sideways"
+
+
+# Visible code, as a share of the article's height (closed <details> of hide-input cells left out).
+_CODE_SHARE_PROBE = r"""
+() => {
+  const art = document.querySelector('article.bd-article') || document.querySelector('.bd-article');
+  let code = 0;
+  art.querySelectorAll('div.cell_input').forEach(el => {
+    if (!el.closest('details:not([open])')) code += el.getBoundingClientRect().height;
+  });
+  return code / art.getBoundingClientRect().height;
+}
+"""
+
+CHAPTER_PAGES = [p for p in PAGES if re.match(r"book/ch\d\d_", p)]
+
+if CHAPTER_PAGES:
+
+    @pytest.mark.parametrize("rel", CHAPTER_PAGES)
+    def test_code_is_at_most_15_percent_of_a_chapter_page(rel, browser, base_url, timeout_s):
+        """Issue 26, item 3: a chapter's default view shows prose, figures and results; code (long cells and
+        plumbing are hide-input) takes at most 15 % of its height, and stays one click away."""
+        with _ready_page(browser, base_url, rel, timeout_s, VIEWPORT) as page:
+            share = page.evaluate(_CODE_SHARE_PROBE)
+        assert share <= 0.15, f"{rel}: visible code is {share:.0%} of the page (at most 15 %)"

@@ -275,3 +275,18 @@ def test_min_distance_is_refused_for_the_other_couplings():
     with pytest.raises(ValueError, match="min_distance"):
         CooperativeNMPC(DT, 3, np.eye(3), np.eye(2), np.eye(3), [3, 3, 0], [0, 0, 0], 1, U_BAR,
                         coupling="min-distance", min_distance=-1.0)
+
+
+def test_rest_point_of_the_printed_cost_is_off_target():
+    """Issue 23, Chapter 8 item 2: under the literal coupling the printed stage costs rest with agents 1 and 3
+    about 25 m from their targets, whatever the horizon or the run length."""
+    ex = make_agents()
+    rest = ex.cost_rest_point()
+    assert rest.gaps[1] == pytest.approx(25.9, abs=0.1)
+    assert rest.gaps[2] == pytest.approx(2.3, abs=0.1)
+    assert rest.gaps[3] == pytest.approx(24.3, abs=0.1)
+    assert rest.worst_gap == max(rest.gaps.values())
+    with pytest.raises(RuntimeError, match="did not settle in max_sweeps = 1"):
+        ex.cost_rest_point(max_sweeps=1)
+    with pytest.raises(ValueError, match="tol"):
+        ex.cost_rest_point(tol=0.0)

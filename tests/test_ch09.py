@@ -235,3 +235,27 @@ def test_headline_transpose_step_fails():
     rel = tr.error_decrease / (tr.predicted_error + tr.error_decrease)
     assert float(np.max(rel)) < 1e-3     # an update removes under 0.1 % of ||e_M||
     assert ex.run("gradient", steps=97).contact_step == 7
+
+
+def test_integrator_held_until_contact_removes_the_free_motion_windup():
+    """Issue 24, Chapter 9 item 1: the overshoot at the impact is mostly the force integrator winding up
+    during free motion. Held until contact, the integral part of the reference is 0 at contact and the
+    overshoot falls from about 13 N to about 3 N; as printed it has wound up about 13 mm."""
+    printed = make_compliant().run("gradient", steps=120)
+    held = make_compliant(integrator="contact").run("gradient", steps=120)
+    assert printed.windup() == pytest.approx(0.0126, abs=1e-4)
+    assert held.windup() == 0.0
+    assert printed.overshoot(60.0) == pytest.approx(13.0, abs=0.1)
+    assert held.overshoot(60.0) == pytest.approx(3.0, abs=0.1)
+    assert np.all(held.integral_term[:held.contact_step] == 0.0)
+
+
+def test_impact_verdict_function_and_bad_integrator():
+    from etmpc.examples.compliant import IMPACT_CHOICES, impact_within
+
+    assert [c.name for c in IMPACT_CHOICES] == ["K_F", "T_force", "threshold"]
+    kw = dict(K_F=2e-4, T_force=0.2)
+    assert impact_within(0, threshold=0.05, **kw) is False          # 13 N > 3 N
+    assert impact_within(0, threshold=0.25, **kw) is True           # 13 N < 15 N
+    with pytest.raises(ValueError, match="integrator"):
+        make_compliant(integrator="sometimes")

@@ -516,3 +516,34 @@ def test_a_value_used_as_printed_is_an_input_never_reproduced():
     assert evidence_kind_problem("input", "used-as-printed") is None
     assert evidence_kind_problem("experiment", "used-as-printed") is not None
     assert evidence_kind_problem("input", "reproduced") is not None
+
+
+def test_a_failed_control_gives_no_verdict():
+    """Issue 22, part 6: a 'differs' on a printed formula is evidence only if our own formula passes the same
+    comparison. The control is recorded in the check, and a failed one gives 'control-failed' for every
+    builder that takes it; the readings, input and not-given checks take none."""
+    from etmpc.ledger import bound_check
+
+    assert exact(False, "printed vs simulation", control=True).status == "differs"
+    assert exact(False, "printed vs simulation", control=False).status == "control-failed"
+    assert exact(True, "x", control=False).status == "control-failed"
+    assert exact(True, "x").check == {"kind": "exact", "holds": True}          # no control: as before
+    assert claim(True, "x", control=False).status == "control-failed"
+    assert conditional(False, None, "x", control=False).status == "control-failed"
+    assert conditional(False, None, "x", control=True).status == "hypothesis-not-met"
+    assert compare_number(Printed("0.50"), 0.5, control=False).status == "control-failed"
+    assert bound_check(True, 1.5, "x", control=False).status == "control-failed"
+    assert bound_check(True, 1.5, "x", control=True).status == "conservative"
+    with pytest.raises(TypeError, match="control must be a bool"):
+        exact(False, "x", control="yes")
+    with pytest.raises(ValueError, match="takes no control"):
+        status_of({"kind": "not-given", "control": True})
+    with pytest.raises(ValueError, match="control must be true or false"):
+        status_of({"kind": "exact", "holds": False, "control": None})
+
+
+def test_no_committed_entry_has_a_failed_control():
+    """A failed control is a defect of the book: the committed ledger has none."""
+    bad = [r["id"] for f in sorted(LEDGER_DIR.glob("ch*.json")) for r in json.loads(f.read_text())
+           if r["status"] == "control-failed"]
+    assert bad == []

@@ -257,6 +257,36 @@ def test_page_title_in_pdf(pdf, doc):
         pytest.fail(f"{doc}: title {title!r} " + "; ".join(problems), pytrace=False)
 
 
+def test_cover_and_page_numbered_contents(pdf):
+    """Issue 26, item 5: a cover (the thesis, the authors, the commit) and contents whose page numbers are
+    the sheets on which the outline says each book page starts."""
+    cover = _squash(pdf["pages"][0])
+    for words in ("Eqtami", "Event-BasedModelPredictiveControllers", "Builtfromcommit"):
+        assert words in cover, f"the cover lacks {words!r}: {pdf['pages'][0][:300]!r}"
+    contents = "".join(_squash(t) for t in pdf["pages"][1:4])
+    assert "Contents" in contents
+    from pypdf import PdfReader
+
+    reader = PdfReader(PDF)
+    starts = {}
+
+    def walk(items):
+        for item in items:
+            if isinstance(item, list):
+                walk(item)
+            else:
+                starts.setdefault(_squash(item.title).rstrip("#\u00b6"), reader.get_destination_page_number(item) + 1)
+
+    walk(reader.outline)
+    missing = []
+    for _, title in book_titles():
+        want = _squash(title)
+        page = next((p for t, p in starts.items() if t.endswith(want)), None)
+        if page is None or f"{want}{page}" not in contents:
+            missing.append((title, page))
+    assert not missing, f"contents without the right page number: {missing[:5]}"
+
+
 @pytest.mark.parametrize("tex", RAW_TEX)
 def test_no_raw_tex(pdf, tex):
     allowed = verbatim_tex_counts()[tex]

@@ -280,3 +280,13 @@ def test_repeating_but_not_converged_is_its_own_label(osc):
     assert moved and all(b == sp.NOT_CONVERGED for a, b in zip(loose.labels, strict.labels) if a != b)
     assert sp.NO_CYCLE not in {b for a, b in zip(loose.labels, strict.labels) if a != b}
     assert strict.periodic_fraction < loose.periodic_fraction
+
+
+def test_non_periodic_fraction_is_the_two_non_periodic_basins(osc):
+    A, B, K, mu = osc
+    s = sp.survey_patterns(A, B, K, mu, sp.angle_directions(120), n_events=200, window=100, max_period=30,
+                           gap_tol=1e-300)
+    basins = s.basins()
+    assert s.non_periodic_fraction == pytest.approx(sum(basins.get(k, 0.0) for k in sp.NON_PERIODIC))
+    assert s.non_periodic_fraction > 0
+    assert s.non_periodic().sum() == round(s.non_periodic_fraction * len(s.labels))

@@ -688,3 +688,23 @@ def test_check_sigma_rejects(sigma):
 def test_check_sigma_accepts():
     assert _validation.check_sigma(0.5) == 0.5
     assert isinstance(_validation.check_sigma(np.float32(0.25)), float)
+
+
+def test_first_step_ratio_range_matches_one_simulated_step():
+    """The control of Propositions 1-2 (issue 22, part 6): the closed-form range of ||e(k_i+1)||/||x(k_i+1)||
+    against one simulated step from 20001 directions, on (2.40) (A + BK singular: hi = inf) and with K/2."""
+    from etmpc import linalg, models, theory
+    from etmpc.analysis import sampled_first_step_ratio
+
+    ex = models.example_2_40()
+    K = linalg.dlqr(ex.A, ex.B, ex.Q, ex.R).K
+    for KK, finite in ((K, False), (K / 2, True)):
+        lo, hi = theory.first_step_error_ratio_range(ex.A, ex.B, KK)
+        s_lo, s_hi = sampled_first_step_ratio(ex.A, ex.B, KK)
+        assert s_lo == pytest.approx(lo, rel=1e-6)
+        assert s_hi <= hi * (1 + 1e-9)
+        assert np.isfinite(hi) == finite
+        if finite:
+            assert s_hi == pytest.approx(hi, rel=1e-5)
+    with pytest.raises(ValueError, match="n = 2"):
+        sampled_first_step_ratio(np.eye(3), np.ones((3, 1)), np.ones((1, 3)))

@@ -305,10 +305,11 @@ class LedgerTable(SphinxDirective):
             head += nodes.emphasis("", "", *self._myst(e["source"]))
             status = _status(e["status"])
             ev_kind = (e.get("check") or {}).get("evidence_kind")
-            kind_para = nodes.paragraph()
-            kind_para += nodes.emphasis(text="evidence: ")
-            kind_para += nodes.Text(ev_kind if ev_kind else "kind not declared yet")
-            note = [kind_para] + ([nodes.paragraph(text=e["note"])] if e["note"] else [])
+            # the kind on the status's line (the row is as tall as its longest cell)
+            status += nodes.Text(" ")
+            status += nodes.emphasis(text="evidence: ")
+            status += nodes.Text(ev_kind if ev_kind else "kind not declared yet")
+            note = [nodes.paragraph(text=e["note"])] if e["note"] else []
             reading = e.get("reading")
             if reading:
                 para = nodes.paragraph()

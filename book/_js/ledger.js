@@ -9,6 +9,27 @@ document.addEventListener("DOMContentLoaded", () => {
   document.querySelectorAll("table.ledger-entries").forEach((table) => {
     const tbody = table.tBodies[0];
     const rows = Array.from(tbody.rows);
+    // each cell knows its column's title: the card layout below 700 px shows it
+    const titles = Array.from(table.tHead.rows[0].cells).map((c) => c.textContent.trim());
+    rows.forEach((r) => Array.from(r.cells).forEach((c, i) => c.setAttribute("data-label", titles[i] || "")));
+    // a long note shows its first lines on screen, the rest one click away (print shows all)
+    rows.forEach((r) => {
+      const cell = r.cells[r.cells.length - 1];
+      const notes = Array.from(cell.querySelectorAll(":scope > p")).slice(1);   // after the status
+      if (notes.map((n) => n.textContent).join(" ").length <= 240) return;
+      cell.classList.add("ledger-clamp");
+      const more = document.createElement("button");
+      more.type = "button";
+      more.className = "ledger-more";
+      more.textContent = "show the whole note";
+      more.setAttribute("aria-expanded", "false");
+      more.addEventListener("click", () => {
+        const open = cell.classList.toggle("ledger-open");
+        more.setAttribute("aria-expanded", String(open));
+        more.textContent = open ? "show less" : "show the whole note";
+      });
+      cell.appendChild(more);
+    });
     const statusOf = (r) => (r.querySelector(".ledger-status") || {}).textContent || "";
     const bar = document.createElement("div");
     bar.className = "ledger-filter";
@@ -40,6 +61,8 @@ document.addEventListener("DOMContentLoaded", () => {
         const ok = (!q || r.textContent.toLowerCase().includes(q)) && (!select.value || statusOf(r) === select.value)
           && (!chapter.value || chapterOf(r) === chapter.value);
         r.hidden = !ok;
+        const clamp = r.querySelector("td.ledger-clamp");
+        if (clamp && q) clamp.classList.toggle("ledger-open", ok);
         shown += ok ? 1 : 0;
       });
       count.textContent = `${shown} of ${rows.length} entries`;

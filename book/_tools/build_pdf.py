@@ -27,6 +27,13 @@ Two steps:
    navigation, sidebars and buttons, wraps code, starts every page of the
    book on a new sheet and keeps figures whole.
 
+The PDF opens with a cover (title, the thesis it accompanies, the authors, the
+commit and its date) and a contents page whose page numbers come from a first
+print: the page is printed once, the sheet on which each book page starts is
+read from that PDF's outline (pypdf), the numbers are written into the contents
+and the page is printed again (the contents keep their length, so the numbers
+hold).
+
 The PDF is written to ``_build/pdf/etmpc-book.pdf`` (``--output``). The build
 fails (exit status 1, reason on stderr) when a request leaves 127.0.0.1 or
 fails, when MathJax reports an error or leaves a formula untypeset, when an
@@ -94,7 +101,8 @@ PRINT_CSS = """
   .bd-footer, .bd-footer-article, .bd-footer-content, .prev-next-area,
   .header-article, #pst-back-to-top, .pst-scrollable-table-container + .headerlink,
   .headerlink, .copybtn, .search-button, .theme-switch-button,
-  .sidebar-toggle, .ledger-filter, .skip-link, #pst-skip-link {
+  .sidebar-toggle, .ledger-filter, .skip-link, #pst-skip-link,
+  #jb-print-docs-body {   /* the theme's print title and un-numbered contents: the cover and contents replace them */
     display: none !important;
   }
   .bd-container, .bd-container__inner, .bd-main, .bd-content,
@@ -136,6 +144,16 @@ PRINT_CSS = """
   p, li, pre { orphans: 3; widows: 3; }
   h1, h2, h3, h4, h5 { break-inside: avoid; break-after: avoid; }
   .etmpc-pdf-page-start { break-before: page; }
+  /* the theme hides the article's first h1 in print (its print title repeats it); that title is hidden */
+  .bd-main .bd-content .bd-article h1:first-of-type { display: block !important; }
+  .etmpc-pdf-cover { break-after: page; text-align: center; padding-top: 30%; }
+  .etmpc-pdf-cover .etmpc-pdf-title { font-size: 22pt; font-weight: bold; margin-bottom: 1.5em; }
+  .etmpc-pdf-cover p { font-size: 12pt; margin: 0.6em 0; }
+  .etmpc-pdf-contents { break-after: page; }
+  .etmpc-pdf-contents ol { list-style: none; padding: 0; }
+  .etmpc-pdf-contents li { display: flex; gap: 0.5em; margin: 0.25em 0; }
+  .etmpc-pdf-contents li a { flex: 1 1 auto; }
+  .etmpc-pdf-contents li .etmpc-pdf-pageno { flex: 0 0 3em; text-align: right; }
   a { color: inherit; text-decoration: none; }
 }
 """
@@ -165,6 +183,131 @@ _PREPARE_JS = r"""
 """
 
 
+
+
+# The cover and the contents, put before the first book page. The contents list
+# the title (h1) of every book page, linked, with an empty page-number cell that
+# _PAGE_NUMBERS_JS fills after the first print.
+_FRONT_JS = r"""
+(info) => {
+  const art = document.querySelector('.bd-article') || document.body;
+  const cover = document.createElement('section');
+  cover.className = 'etmpc-pdf-cover';
+  const h = document.createElement('div');     // not a heading: no bookmark of its own
+  h.className = 'etmpc-pdf-title';
+  h.textContent = info.title;
+  cover.appendChild(h);
+  for (const line of info.lines) {
+    const p = document.createElement('p');
+    p.textContent = line;
+    cover.appendChild(p);
+  }
+  const contents = document.createElement('section');
+  contents.className = 'etmpc-pdf-contents';
+  const ch = document.createElement('h2');
+  ch.textContent = 'Contents';
+  contents.appendChild(ch);
+  const ol = document.createElement('ol');
+  const titles = [];
+  // the root page (its first heading), then every page singlehtml marks with a span
+  const starts = [];
+  const first = art.querySelector('h1');
+  if (first) starts.push([first.closest('section') || first, first]);
+  for (const span of document.querySelectorAll('span[id^="document-"]')) {
+    const sec = span.nextElementSibling;
+    const head = sec && (sec.matches('h1, h2, h3, h4') ? sec : sec.querySelector('h1, h2, h3, h4'));
+    if (head) starts.push([span, head]);
+  }
+  for (const [target, head] of starts) {
+    const title = Array.from(head.childNodes).filter(n => !(n.classList && n.classList.contains('headerlink')))
+      .map(n => n.textContent).join('').trim();
+    const li = document.createElement('li');
+    li.style.paddingLeft = `${Math.max(0, Number(head.tagName.slice(1)) - 2) * 1.5}em`;   // sub-pages indented
+    const a = document.createElement('a');
+    a.href = '#' + target.id;
+    a.textContent = title;
+    const no = document.createElement('span');
+    no.className = 'etmpc-pdf-pageno';
+    no.textContent = '\u2007\u2007\u2007';    // figure spaces: the width of three digits
+    li.append(a, no);
+    ol.appendChild(li);
+    titles.push(title);
+  }
+  contents.appendChild(ol);
+  art.prepend(cover, contents);
+  return titles;
+}
+"""
+
+_PAGE_NUMBERS_JS = r"""
+(numbers) => {
+  const cells = document.querySelectorAll('.etmpc-pdf-contents .etmpc-pdf-pageno');
+  numbers.forEach((n, i) => { if (cells[i]) cells[i].textContent = String(n); });
+  return cells.length;
+}
+"""
+
+
+def front_matter(repo: Path) -> dict:
+    """The cover's text: the book's title and authors (``_config.yml``), the thesis, the commit and its date."""
+    import yaml
+
+    cfg = yaml.safe_load((repo / "_config.yml").read_text(encoding="utf-8"))
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=20,
+                                  check=True)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return done.stdout.strip() or None
+
+    commit = git("rev-parse", "--short=12", "HEAD") or "unknown commit"
+    if git("status", "--porcelain", "--untracked-files=no", "--", "book", "etmpc"):
+        commit += "+changes"
+    date = git("log", "-1", "--format=%cs") or "undated"
+    return {"title": str(cfg.get("title", "etmpc-book")),
+            "lines": ["An executable, tested companion to A. Eqtami, Event-Based Model Predictive Controllers,",
+                      "PhD thesis, National Technical University of Athens, 2013",
+                      str(cfg.get("author", "")),
+                      f"Built from commit {commit} of {date}"]}
+
+
+def start_pages(pdf: Path, titles: list[str]) -> list[int]:
+    """The 1-based sheet on which each of ``titles`` starts, from the outline of ``pdf`` (pypdf).
+
+    An outline entry matches a title when their texts agree without whitespace;
+    the first match after the previous title's sheet is taken.
+
+    Raises
+    ------
+    PdfBuildError
+        If a title has no outline entry (the contents would show a wrong number).
+    """
+    from pypdf import PdfReader
+
+    reader = PdfReader(pdf)
+    entries: list[tuple[str, int]] = []
+
+    def walk(items):
+        for item in items:
+            if isinstance(item, list):
+                walk(item)
+            else:
+                # a heading's permalink ("#") is part of its bookmark's text
+                entries.append(("".join(item.title.split()).rstrip("#\u00b6"),
+                                reader.get_destination_page_number(item) + 1))
+
+    walk(reader.outline)
+    out, last = [], 0
+    for title in titles:
+        want = "".join(title.split())
+        page = next((p for t, p in entries if p >= last and t.endswith(want)), None)
+        if page is None:
+            raise PdfBuildError(f"no bookmark for the book page {title!r}: its page number is unknown")
+        out.append(page)
+        last = page
+    return out
 
 
 # Anything that would be cut at the right margin: a block whose content is
@@ -366,6 +509,7 @@ def print_pdf(html: Path, pdf: Path, chromium: str, deadline: Deadline | None = 
             page.goto(f"{base_url}/", wait_until="domcontentloaded", timeout=deadline.remaining_ms())
             page.add_style_tag(content=PRINT_CSS)
             n_docs = page.evaluate(_PREPARE_JS, rel)
+            titles = page.evaluate(_FRONT_JS, front_matter(REPO))
             _log("waiting for the page: MathJax typesetting, images, fonts "
                  f"(deadline {deadline.seconds:.0f} s)")
             ready = wait_until_ready(page, deadline, requests)
@@ -415,12 +559,12 @@ def print_pdf(html: Path, pdf: Path, chromium: str, deadline: Deadline | None = 
             pdf.parent.mkdir(parents=True, exist_ok=True)
             page.set_default_timeout(deadline.remaining_ms())
             tmp_pdf = pdf.with_name(pdf.name + ".part")
-            page.pdf(
-                path=str(tmp_pdf), format="A4", margin=PDF_MARGIN,
-                print_background=True, display_header_footer=True,
-                header_template="<span></span>", footer_template=FOOTER_TEMPLATE,
-                outline=True, tagged=True,
-            )
+            options = dict(format="A4", margin=PDF_MARGIN, print_background=True, display_header_footer=True,
+                           header_template="<span></span>", footer_template=FOOTER_TEMPLATE,
+                           outline=True, tagged=True)
+            page.pdf(path=str(tmp_pdf), **options)        # first print: where each page starts
+            page.evaluate(_PAGE_NUMBERS_JS, start_pages(tmp_pdf, titles))
+            page.pdf(path=str(tmp_pdf), **options)
             tmp_pdf.replace(pdf)
             context.close()
         finally:

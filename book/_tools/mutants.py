@@ -87,8 +87,9 @@ TIMEOUT_S = 180      # per cell (the longest cell of Chapters 2-3 takes about 20
 
 # chapter -> (notebook, theory modules whose formulas it evaluates)
 CHAPTERS: dict[int, tuple[str, tuple[str, ...]]] = {
-    2: ("ch02_event_triggered_discrete_time.ipynb", ("etmpc.theory.ch02", "etmpc.theory.ch02_lyapunov")),
-    3: ("ch03_event_based_nmpc_discrete_time.ipynb", ("etmpc.theory.ch03",)),
+    2: ("ch02_event_triggered_discrete_time.ipynb", ("etmpc.theory.ch02", "etmpc.theory.ch02_lyapunov",
+                                                      "etmpc.theory._common")),
+    3: ("ch03_event_based_nmpc_discrete_time.ipynb", ("etmpc.theory.ch03", "etmpc.theory._common")),
     4: ("ch04_event_based_nmpc_cooperating_agents.ipynb", ("etmpc.theory.ch04",)),
     5: ("ch05_aperiodic_mpc_perturbation.ipynb", ("etmpc.theory.ch05",)),
     6: ("ch06_event_based_nmpc_continuous_time.ipynb", ("etmpc.theory.ch06",)),

@@ -14,6 +14,7 @@ __all__ = [
     "ISSGainCheck",
     "boundary_decrease_ratio",
     "check_lti_iss_gains",
+    "sampled_first_step_ratio",
     "worst_error_bound_ratio",
 ]
 
@@ -101,3 +102,26 @@ def worst_error_bound_ratio(A, B, K, bound: Callable[[int], float], *, k_max: in
             x = A @ x + B @ K @ x_i
             worst = max(worst, float(np.linalg.norm(x_i - x) / (bound(k) * np.linalg.norm(x_i))))
     return worst
+
+
+def sampled_first_step_ratio(A, B, K, *, n_directions: int = 20001) -> tuple[float, float]:
+    """``min`` and ``max`` of ``||e(k_i+1)|| / ||x(k_i+1)||`` over sampled directions of ``x(k_i)``.
+
+    By direct simulation of one step of the held input (2.17): ``x(k_i+1) =
+    A x(k_i) + B K x(k_i)``, ``e(k_i+1) = x(k_i) - x(k_i+1)``, for ``n_directions``
+    directions evenly spaced on the half circle (the ratio is even in ``x(k_i)``;
+    ``n = 2`` only). A direction that ``A + BK`` maps to 0 gives ``inf``. The
+    control of :func:`etmpc.theory.ch02.first_step_error_ratio_range` (Propositions
+    1 and 2): its range must contain these values, and its ends be attained.
+    """
+    A, B, K = lti_matrices(A, B, K)
+    n_directions = positive_int("n_directions", n_directions)
+    if A.shape[0] != 2:
+        raise ValueError("sampled_first_step_ratio samples directions on a circle: it needs n = 2")
+    th = np.linspace(0.0, np.pi, n_directions, endpoint=False)
+    X = np.stack([np.cos(th), np.sin(th)], 1)
+    Xn = X @ A.T + X @ (B @ K).T
+    num, den = np.linalg.norm(X - Xn, axis=1), np.linalg.norm(Xn, axis=1)
+    ratio = np.divide(num, den, out=np.full(num.shape, np.inf), where=den > 0)
+    return float(np.min(ratio)), float(np.max(ratio))
+

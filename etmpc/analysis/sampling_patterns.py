@@ -534,9 +534,9 @@ class PatternSurvey:
     labels : tuple of str
         Per start direction: the pattern its sequence settles on (``"1,2"``),
         or ``"no cycle"`` (no period up to ``max_period`` in the last
-        ``window`` events, or a window that repeats a pattern while the
-        direction has not converged to its cycle), ``"no event"``,
-        ``"origin reached"``.
+        ``window`` events), ``"repeats, not converged"`` (the window repeats a
+        pattern while the direction has not converged to its cycle),
+        ``"no event"``, ``"origin reached"``.
     cycles : tuple of Cycle
         One per pattern in ``labels``, computed from a real eigenvector of
         its cycle matrix (see :func:`survey_patterns`).
@@ -575,6 +575,16 @@ class PatternSurvey:
         labels, counts = np.unique(np.array(self.labels), return_counts=True)
         order = sorted(zip(labels.tolist(), counts.tolist()), key=lambda lc: (-lc[1], lc[0]))
         return {lab: c / len(self.labels) for lab, c in order}
+
+    def non_periodic(self) -> np.ndarray:
+        """Per start direction, whether its label is one of :data:`NON_PERIODIC` (boolean ``(N,)``)."""
+        return np.isin(np.array(self.labels), NON_PERIODIC)
+
+    @property
+    def non_periodic_fraction(self) -> float:
+        """Fraction of the start directions whose sequence settles on no confirmed pattern
+        (the labels of :data:`NON_PERIODIC`)."""
+        return float(np.mean(self.non_periodic())) if self.labels else 0.0
 
     def cycle(self, label: str) -> Cycle:
         """The :class:`Cycle` of a pattern label."""

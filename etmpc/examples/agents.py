@@ -28,8 +28,8 @@ from ..triggering.distributed import CooperativeSelfTrigger
 from .._validation import positive_int
 from ._params import ANY_SEED, assembles, normalise, parameter, parameters
 
-__all__ = ["AgentsExample", "AgentsParameters", "TeamRun", "make_agents", "reading_metrics", "run_readings",
-           "savings_metrics", "team_graph"]
+__all__ = ["AgentsExample", "AgentsParameters", "RestPoint", "TeamRun", "make_agents", "reading_metrics",
+           "run_readings", "savings_metrics", "team_graph"]
 
 _PRINTED = "printed, Section 8.5"
 _IDS = (1, 2, 3)
@@ -154,6 +154,30 @@ class TeamRun:
 
 
 @dataclass(frozen=True)
+class RestPoint:
+    """Where the printed cost lets the team rest: each agent's stage cost minimal given its neighbours.
+
+    Attributes
+    ----------
+    states : mapping of id to (3,) ndarray
+        ``x^i`` minimising ``L^i + Q^i(x^i, w^i)`` at ``u = 0`` with the neighbours
+        held at theirs (a Nash point of the stage costs).
+    gaps : mapping of id to float
+        ``||(chi, y)^i - (chi, y)_d^i||`` [m]: how far from its target agent ``i`` rests.
+    sweeps : int
+        Rounds of best responses until no agent moved by more than the tolerance.
+    """
+
+    states: Mapping[int, np.ndarray]
+    gaps: Mapping[int, float]
+    sweeps: int
+
+    @property
+    def worst_gap(self) -> float:
+        return max(self.gaps.values())
+
+
+@dataclass(frozen=True)
 class AgentsExample:
     """The example of Section 8.5, assembled by :func:`make_agents`.
 
@@ -208,6 +232,37 @@ class AgentsExample:
                                neighbour_targets=[self.targets[j] for j in self.graph[i]], coupling=p.coupling,
                                terminal_weight=p.terminal_weight,
                                settings=NMPCSettings(solver=p.solver, max_iter=p.max_iter))
+
+    def cost_rest_point(self, *, max_sweeps: int = 200, tol: float = 1e-9) -> RestPoint:
+        """The team's rest point under the printed cost, by best responses from the targets.
+
+        Each round, every agent in turn minimises its stage cost
+        ``L^i(x^i, 0) + Q^i(x^i, w^i)`` (8.4a) over its own state with its neighbours
+        fixed (BFGS, gradient tolerance 1e-10), until no agent moves by more than
+        ``tol``. A point where every agent rests off its target under ``u = 0`` does
+        not depend on the horizon or the run length: a closed loop that settles,
+        settles there. Raises ``RuntimeError`` if ``max_sweeps`` rounds do not settle.
+        """
+        from scipy.optimize import minimize
+
+        max_sweeps = positive_int("max_sweeps", max_sweeps)
+        if not (np.isfinite(tol) and tol > 0):
+            raise ValueError(f"tol must be a finite tolerance > 0 [m], got {tol!r}")
+        rest = {i: np.array(self.targets[i], dtype=float) for i in _IDS}
+        for sweep in range(1, max_sweeps + 1):
+            moved = 0.0
+            for i in _IDS:
+                nbrs = [rest[j] for j in self.graph[i]]
+                mpc = self.mpc(i)
+                best = minimize(lambda z, mpc=mpc, nbrs=nbrs: mpc.stage_cost(z, np.zeros(2), nbrs), rest[i],
+                                method="BFGS", options={"gtol": 1e-10}).x
+                moved = max(moved, float(np.linalg.norm(best - rest[i])))
+                rest[i] = best
+            if moved < tol:
+                gaps = {i: float(np.linalg.norm(rest[i][:2] - self.targets[i][:2])) for i in _IDS}
+                return RestPoint(rest, gaps, sweep)
+        raise RuntimeError(f"the best responses did not settle in max_sweeps = {max_sweeps} rounds (last move "
+                           f"{moved:.2e} > tol = {tol:g}): raise max_sweeps or tol")
 
     def run(self, scheme: str = "self-triggered", *, seed: int | None = None,
             steps: int | None = None) -> TeamRun:

@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 
 from .._validation import check_choice, positive_scalar
+from ..analysis.robust import Choice
 from ..control import NMPCSettings, NonlinearMPC, Plan
 from ..control.gradient import GradientMPC
 from ..models import ManipulatorParams, manipulator_dynamics, rk4
@@ -44,10 +45,12 @@ from ..simulate import ClosedLoopResult, simulate
 from ..triggering import PeriodicTrigger
 from ._params import ANY_SEED, assembles, normalise, parameter, parameters
 
-__all__ = ["CompliantExample", "CompliantParameters", "ForceRun", "ParallelLoop", "PDGravity", "make_compliant",
-           "contact_requirement"]
+__all__ = ["IMPACT_CHOICES", "CompliantExample", "CompliantParameters", "ForceRun", "ParallelLoop", "PDGravity",
+           "contact_requirement", "impact_within", "make_compliant"]
 
 SCHEMES = ("gradient", "pd", "nmpc")
+INTEGRATORS = ("always", "contact")
+"""When the force integral of (9.3) accumulates (:attr:`CompliantParameters.integrator`)."""
 
 
 @parameters
@@ -85,6 +88,12 @@ class CompliantParameters:
         0.2, "Time constant [s] of the force loop if the position loop were perfect; K_I follows.",
         "chosen here (not printed): K_I = (1 + k_f K_F) / (k_f T_force), from f = k_f (p_r - p_e) "
         "with p_r of (9.3)-(9.4)")
+    integrator: str = parameter(
+        "always", "When the force integral xi of (9.3) accumulates: 'always' (from k = 0, during free motion "
+        "too) or 'contact' (held at 0 until the sensor measures a contact force).",
+        "reading: (9.3) integrates Delta f = f_d - f from the start, so during free motion it winds up on "
+        "Delta f = f_d; 'contact' is a practitioner's anti-windup (integrate only in contact), not in the "
+        "thesis; both are run on the page")
     steps: int = parameter(240, "Simulated steps (1.2 s).", "chosen here: 6 force time constants")
     elbow: str = parameter("positive", "Elbow branch of the inverse kinematics (q2 > 0 or < 0).",
                            "chosen here: the branch with link 1 near the horizontal at p_init")
@@ -114,6 +123,7 @@ class CompliantParameters:
             raise ValueError(f"tau_max must be a finite torque limit > 0 N m, got {self.tau_max!r}")
         object.__setattr__(self, "tau_max", float(self.tau_max))
         check_choice("direction", self.direction, ("newton", "transpose"))
+        check_choice("integrator", self.integrator, INTEGRATORS)
         check_choice("elbow", self.elbow, ("positive", "negative"))
         if self.p_e <= 0:
             raise ValueError(f"p_e = {self.p_e} m puts the wall behind the arm's base (x_0 <= 0); the wall "
@@ -160,8 +170,10 @@ class ParallelLoop:
     At step ``k``: the force ``f(k)`` is measured (``sensor``), ``Delta f = f_d - f``
     (9.2), ``p_c = K_F Delta f + K_I xi`` with ``xi = sum dt Delta f`` before ``k``
     (9.3), ``p_r = p_c + p_d`` (9.4), ``x^* = [q_r, 0]``; the position law returns
-    the plan. A ``p_r`` outside the workspace raises ``ValueError`` (no clipping).
-    ``log`` keeps ``(f, p_r, x^*, u^*, e_M)`` per step.
+    the plan. With ``integrator="contact"`` the sum only runs over the steps whose
+    measured force is nonzero (anti-windup; ``"always"``: every step, as printed).
+    A ``p_r`` outside the workspace raises ``ValueError`` (no clipping).
+    ``log`` keeps ``(f, p_r, K_I xi, x^*, u^*, e_M)`` per step.
     """
 
     def __init__(self, position: Callable, p: CompliantParameters, model_fc: Callable, sensor: Callable):
@@ -178,8 +190,10 @@ class ParallelLoop:
         p = self.p
         f = np.asarray(self.sensor(x), dtype=float)
         df = np.asarray(p.f_desired) - f
-        p_c = p.K_F * df + p.K_I * self.xi
-        self.xi = self.xi + p.dt * df
+        p_i = p.K_I * self.xi
+        p_c = p.K_F * df + p_i
+        if p.integrator == "always" or np.any(f != 0.0):
+            self.xi = self.xi + p.dt * df
         p_r = np.asarray(p.p_desired) + p_c
         try:
             check_reachable("p_r", p_r, p.robot)
@@ -190,7 +204,7 @@ class ParallelLoop:
         u_star = static_torque(self.model_fc, q_r)
         plan = self.position(x, x_star, u_star, p_r, k)
         e_pred = np.asarray(plan.reference[-1]) - x_star
-        self.log.append(dict(f=f, p_r=p_r, x_star=x_star, u_star=u_star, e_pred=e_pred))
+        self.log.append(dict(f=f, p_r=p_r, p_i=p_i, x_star=x_star, u_star=u_star, e_pred=e_pred))
         return plan
 
 
@@ -213,6 +227,9 @@ class ForceRun:
         The contact force (9.1) on the plant.
     p_r, x_star : (T, 2), (T, 4) ndarray
         Reference position (9.4) and desired state per step.
+    integral_term : (T, 2) ndarray
+        The integral part ``K_I xi(k)`` [m] of ``p_c`` (9.3) per step (its value at
+        the contact step is how far the integrator wound up in free motion).
     predicted_error, actual_error : (T,) ndarray
         ``||e_M(k)||`` (9.10) after the update (the plan's end point against
         ``x^*(k)``) and ``||x(k) - x^*(k)||``.
@@ -239,6 +256,7 @@ class ForceRun:
     predicted_error: np.ndarray
     actual_error: np.ndarray
     contact_step: int | None
+    integral_term: np.ndarray | None = None
     events: tuple = ()
     sigma_ratio: float = float("nan")
     error_decrease: np.ndarray | None = None
@@ -273,6 +291,13 @@ class ForceRun:
         f = self.force[self.contact_step:, 0]
         d = np.diff(f)
         return int(np.sum((d[:-1] > tol) & (d[1:] < -tol)))
+
+    def windup(self) -> float:
+        """``K_I xi_x`` [m] at the contact step: the integral part of the reference shift that free motion
+        accumulated (0 with ``integrator="contact"``); NaN without contact."""
+        if self.contact_step is None or self.integral_term is None:
+            return float("nan")
+        return float(self.integral_term[min(self.contact_step, len(self.integral_term) - 1), 0])
 
     def tracking_error(self, p_desired) -> float:
         """RMS of ``p_y - p_d,y`` [m] over the run (the unconstrained direction)."""
@@ -409,7 +434,8 @@ class CompliantExample:
             p_r=np.array([r["p_r"] for r in loop.log]), x_star=xs,
             predicted_error=np.array([np.linalg.norm(r["e_pred"]) for r in loop.log]),
             actual_error=np.linalg.norm(res.x[:-1] - xs, axis=1),
-            contact_step=int(inside[0]) if inside.size else None, events=events,
+            contact_step=int(inside[0]) if inside.size else None,
+            integral_term=np.array([r["p_i"] for r in loop.log]), events=events,
             sigma_ratio=float(ratio), error_decrease=dec)
 
 
@@ -463,3 +489,30 @@ def contact_requirement(ex: CompliantExample, K: int, *, tau_max: float | None =
     if tau_max is not None:
         out["within_limit"] = bool(out["peak_torque"] <= tau_max)
     return out
+
+
+IMPACT_CHOICES = (
+    Choice("K_F", 2e-4, "chosen", (1e-4, 4e-4),
+           "not printed ((9.3) gives no value): half and double the page's 12 mm per 60 N"),
+    Choice("T_force", 0.2, "chosen", (0.1, 0.4),
+           "not printed (K_I of (9.3) is not given): half and double the force loop's time constant"),
+    Choice("threshold", 0.05, "chosen", (0.02, 0.10),
+           "'no impact effects' (Section 9.4.2) gives no tolerance: an overshoot of f_d below 2, 5 or 10 %"),
+)
+"""What the verdict on "no impact effects" (Section 9.4.2) depends on and the thesis leaves open."""
+
+
+def impact_within(seed: int, *, K_F: float, T_force: float, threshold: float, integrator: str = "always",
+                  steps: int = 120, **overrides: Any) -> bool:
+    """Whether the gradient scheme's force overshoot at the impact is below ``threshold f_d`` (nominal wall).
+
+    The verdict function of "no impact effects" over :data:`IMPACT_CHOICES`
+    (for :func:`etmpc.analysis.robust_verdict`): one run of
+    ``make_compliant(K_F=..., T_force=..., integrator=..., seed=seed, **overrides)``
+    under the gradient scheme (9.9)-(9.13), ``steps`` steps (the impact peak comes
+    before step 60 for these gains), without a torque limit, as in Section 9.4.2.
+    """
+    ex = make_compliant(**{**overrides, "K_F": K_F, "T_force": T_force, "integrator": integrator, "seed": seed})
+    f_d = float(ex.params.f_desired[0])
+    return bool(ex.run("gradient", steps=steps).overshoot(f_d) < float(threshold) * f_d)
+

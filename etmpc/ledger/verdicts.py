@@ -36,6 +36,9 @@ STATUS_MEANINGS = {
                     "sharp value; the note gives the factor",
     "depends-on-choices": "a closed-loop verdict that holds for some of the book's declared choices and readings "
                           "and not for others; the note gives the fraction and the choice that decides it",
+    "control-failed": "no verdict: the book's own control failed (our corrected formula, or the independent "
+                      "computation the check relies on, did not pass the same check), so the check cannot be "
+                      "trusted; a defect of the book, which its tests refuse",
 }
 
 
@@ -222,6 +225,12 @@ def status_of(check: Any) -> str:
     * ``robust`` (:func:`robust_claim`): ``fraction`` (of the runs over the declared choices in which the
       thesis's claim holds), ``evaluated``, ``failed``.
 
+    Any kind but ``not-given``, ``input`` and ``readings`` may carry ``control``
+    (true or false): whether the book's own control passed the check (for a
+    printed formula found wrong, that our corrected one passes the same
+    comparison). ``control`` false gives ``control-failed`` whatever the rest says:
+    a check whose reference fails is not evidence (issue 22, part 6).
+
     Raises
     ------
     ValueError
@@ -238,6 +247,11 @@ def status_of(check: Any) -> str:
         kind = check.get("kind") if isinstance(check, dict) else check
         raise ValueError(f"check must be a mapping with kind one of {CHECK_KINDS}, got {kind!r}")
     kind = check["kind"]
+    if "control" in check:
+        if kind in ("not-given", "input", "readings"):
+            raise ValueError(f"check {kind!r} takes no control")
+        if not _flag(check, "control"):
+            return "control-failed"
     if kind == "number":
         printed = check.get("printed")
         if not isinstance(printed, str):
@@ -313,12 +327,14 @@ def _readings_status(check: dict) -> str:
     return miss
 
 
-def compare_number(thesis: Any, ours: float, *, rtol: float | None = None, atol: float | None = None) -> Verdict:
+def compare_number(thesis: Any, ours: float, *, rtol: float | None = None, atol: float | None = None,
+                   control: bool | None = None) -> Verdict:
     """Compare a computed number with a printed one.
 
     Without a tolerance, ``ours`` reproduces ``thesis`` when it lies in the
     printed rounding window (:meth:`Printed.window`); with ``rtol``/``atol``,
-    when ``|ours - thesis| <= atol + rtol |thesis|``.
+    when ``|ours - thesis| <= atol + rtol |thesis|``. ``control``: whether ``ours``
+    passed an independent check (see :func:`exact`).
 
     Examples
     --------
@@ -344,7 +360,8 @@ def compare_number(thesis: Any, ours: float, *, rtol: float | None = None, atol:
         how = f"tolerance {tol:.3g}"
     rel = abs(x - float(p)) / abs(float(p)) if float(p) != 0 else float("inf")
     evidence = f"ours {x:.6g} vs printed {p.text} ({how}; relative difference {rel:.2%})"
-    return _verdict({"kind": "number", "printed": p.text, "value": x, "rtol": rtol, "atol": atol}, evidence)
+    return _verdict(_with_control({"kind": "number", "printed": p.text, "value": x, "rtol": rtol, "atol": atol},
+                                  control), evidence)
 
 
 def _bool(name: str, value: Any) -> bool:
@@ -353,26 +370,36 @@ def _bool(name: str, value: Any) -> bool:
     return bool(value)
 
 
-def claim(holds: bool, evidence: str) -> Verdict:
-    """A claim without a number: ``qualitative-match`` if it ``holds``, else ``qualitative-mismatch``."""
-    return _verdict({"kind": "claim", "holds": _bool("holds", holds)}, evidence)
+def _with_control(check: dict, control: bool | None) -> dict:
+    """``check`` with ``control`` recorded (None: no control was made)."""
+    if control is not None:
+        check["control"] = _bool("control", control)
+    return check
+
+
+def claim(holds: bool, evidence: str, *, control: bool | None = None) -> Verdict:
+    """A claim without a number: ``qualitative-match`` if it ``holds``, else ``qualitative-mismatch``.
+
+    ``control``: whether the book's own reference passed the same test (see :func:`exact`)."""
+    return _verdict(_with_control({"kind": "claim", "holds": _bool("holds", holds)}, control), evidence)
 
 
 def conditional(hypothesis_met: bool, conclusion_holds: bool | None, evidence: str, *,
-                exact: bool = False) -> Verdict:
+                exact: bool = False, control: bool | None = None) -> Verdict:
     """A conditional statement "if H then C" tested on an example.
 
     If the example does not meet ``H``, the statement says nothing about it:
     ``hypothesis-not-met``. Otherwise the conclusion is judged: ``reproduced``
     (``exact=True``, a statement checked exactly) or ``qualitative-match``, and
-    the mismatch counterparts.
+    the mismatch counterparts. ``control``: whether the computation that decided
+    the hypothesis passed an independent check (see :func:`exact`).
     """
     met = bool(hypothesis_met)
     if met and conclusion_holds is None:
         raise ValueError("conclusion_holds must be a bool when the hypothesis is met")
     holds = None if not met or conclusion_holds is None else bool(conclusion_holds)
-    return _verdict({"kind": "conditional", "hypothesis_met": met, "conclusion_holds": holds,
-                     "exact": bool(exact)}, evidence)
+    return _verdict(_with_control({"kind": "conditional", "hypothesis_met": met, "conclusion_holds": holds,
+                                   "exact": bool(exact)}, control), evidence)
 
 
 def not_given(evidence: str) -> Verdict:
@@ -380,9 +407,21 @@ def not_given(evidence: str) -> Verdict:
     return _verdict({"kind": "not-given"}, evidence)
 
 
-def exact(holds: bool, evidence: str) -> Verdict:
-    """A statement checked exactly (a formula, an identity): ``reproduced`` or ``differs``."""
-    return _verdict({"kind": "exact", "holds": bool(holds)}, evidence)
+def exact(holds: bool, evidence: str, *, control: bool | None = None) -> Verdict:
+    """A statement checked exactly (a formula, an identity): ``reproduced`` or ``differs``.
+
+    ``control`` is the positive control of the check: whether *our* formula (the
+    corrected one, or the independent computation) passes the same comparison. A
+    ``differs`` on a printed formula says nothing if the comparison would also
+    reject a right formula; with ``control=False`` the status is
+    ``control-failed`` (no verdict). ``None``: no control made.
+
+    >>> exact(False, "printed form vs simulation", control=True).status
+    'differs'
+    >>> exact(False, "printed form vs simulation", control=False).status
+    'control-failed'
+    """
+    return _verdict(_with_control({"kind": "exact", "holds": bool(holds)}, control), evidence)
 
 
 def used_as_printed(evidence: str = "") -> Verdict:
@@ -397,7 +436,8 @@ def used_as_printed(evidence: str = "") -> Verdict:
     return _verdict({"kind": "input"}, evidence)
 
 
-def bound_check(valid: bool, looseness: float, evidence: str, *, tight_rtol: float = 0.01) -> Verdict:
+def bound_check(valid: bool, looseness: float, evidence: str, *, tight_rtol: float = 0.01,
+                control: bool | None = None) -> Verdict:
     """A stated bound or constant against the sharp value: ``reproduced``, ``conservative`` or ``differs``.
 
     Parameters
@@ -414,6 +454,8 @@ def bound_check(valid: bool, looseness: float, evidence: str, *, tight_rtol: flo
         A valid bound within ``1 + tight_rtol`` of the sharp value is ``reproduced``;
         a looser one is ``conservative`` (it holds, but the guarantee built on it is
         weaker than it need be). An invalid bound ``differs``.
+    control : bool or None
+        Whether the sharp value itself passed an independent check (see :func:`exact`).
 
     Examples
     --------
@@ -431,8 +473,8 @@ def bound_check(valid: bool, looseness: float, evidence: str, *, tight_rtol: flo
         raise ValueError(f"tight_rtol must be in [0, 1), got {tight_rtol!r}")
     if valid and looseness < 1.0 - tight_rtol:
         raise ValueError(f"a valid bound is at least the sharp value: looseness must be >= 1, got {looseness!r}")
-    return _verdict({"kind": "bound", "valid": bool(valid), "looseness": looseness,
-                     "tight_rtol": float(tight_rtol)}, evidence)
+    return _verdict(_with_control({"kind": "bound", "valid": bool(valid), "looseness": looseness,
+                                   "tight_rtol": float(tight_rtol)}, control), evidence)
 
 
 def robust_claim(robust: Any, evidence: str = "") -> Verdict:

@@ -74,20 +74,25 @@ def explore_hypothesis(mu_printed: float, which: str = "event", *, data: dict[st
                             p_single=p_single)
 
 
-def hypothesis_verdict(report: ReadingsReport, evidence: str, conclusion_holds: bool | None = None) -> Verdict:
+def hypothesis_verdict(report: ReadingsReport, evidence: str, conclusion_holds: bool | None = None, *,
+                       control: bool | None = None) -> Verdict:
     """The verdict of a conditional proposition from the readings of its hypothesis.
 
     If the literal reading meets the hypothesis, the conclusion is judged
     (:func:`etmpc.ledger.conditional`); otherwise the status is
     ``hypothesis-not-met``, and the evidence says whether any other reading
-    meets it. The readings summary is attached either way.
+    meets it. The readings summary is attached either way. ``control``: whether
+    the computation that decides the hypothesis passed an independent check
+    (:func:`etmpc.ledger.conditional`).
     """
     rv = report.verdict()
     if report.literal.hit:
-        return dataclasses.replace(conditional(True, conclusion_holds, evidence), reading=rv.reading)
+        return dataclasses.replace(conditional(True, conclusion_holds, evidence, control=control),
+                                   reading=rv.reading)
     others = (f"No reading meets it ({report.summary()})." if not report.hits else
               f"Only non-literal readings meet it, best '{rv.reading['best']}' ({report.summary()}).")
-    return dataclasses.replace(conditional(False, None, f"{evidence} {others}"), reading=rv.reading)
+    return dataclasses.replace(conditional(False, None, f"{evidence} {others}", control=control),
+                               reading=rv.reading)
 
 
 def failure_causes(report: ReadingsReport, top: int = 4) -> list[tuple[str, int]]:
