@@ -52,3 +52,20 @@ def test_every_figure_is_numbered_captioned_and_described(path):
             f"{where}: the plot's title repeats the thesis's figure number (the caption states it)"
         names.append(name)
     assert len(names) == len(set(names)), f"{path.name}: figure names repeat: {names}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_every_glued_figure_is_named_and_described(path):
+    """A ``{glue:figure}`` (a redrawn thesis diagram) has a name (numbered), alt text and a caption stating
+    the thesis number once."""
+    nb = json.loads(path.read_text(encoding="utf-8"))
+    for index, cell in enumerate(nb["cells"]):
+        if cell["cell_type"] != "markdown":
+            continue
+        text = "".join(cell["source"])
+        for block in re.findall(r"```\{glue:figure\}.*?```", text, flags=re.S):
+            where = f"{path.name} cell {index}: {block.splitlines()[0]}"
+            options = dict(re.findall(r"^:(\w+):\s*(.*)$", block, flags=re.M))
+            assert options.get("name") and len(options.get("alt", "")) > 30, f"{where}: needs :name: and :alt:"
+            caption = "\n".join(line for line in block.splitlines()[1:-1] if not line.startswith(":"))
+            assert len(_THESIS_NUMBER.findall(caption)) <= 1, f"{where}: the thesis number more than once"

@@ -136,3 +136,16 @@ def test_a_robust_sweep_declares_its_point_count():
     assert spec.grid == (("point", (0, 1, 2)),) and spec.headline == {"point": 0}
     with pytest.raises(ValueError, match="n_points"):
         robust_sweep_spec("demo_points", ch01_alg2_run, 0, seeds=2, metrics=("holds",), page="p")
+
+
+def test_tied_choices_are_named_together_not_one_of_them():
+    """When two choices decide the verdict only jointly, with the same effects, the summary names both
+    (issue 24, Chapter 9: 'deciding choice: K_F' where K_F and T_force tie)."""
+    a = Choice("a", 0, "chosen", (1,), "either")
+    b = Choice("b", 0, "chosen", (1,), "either")
+    rv = robust_verdict(lambda seed, a, b: bool(a and b), [a, b], seeds=[0], n_joint=8, morris_trajectories=4)
+    assert rv.status == "depends-on-choices"
+    assert rv.deciding_choices == ("a", "b")
+    assert "no single deciding choice (tied: a, b)" in rv.summary()
+    single = robust_verdict(lambda seed, gain, horizon: gain == 1.0, [GAIN, HORIZON], seeds=[0], n_joint=12)
+    assert single.deciding_choices == ("gain",) and "deciding choice: gain" in single.summary()

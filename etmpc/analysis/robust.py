@@ -174,13 +174,28 @@ class RobustVerdict:
     @property
     def deciding(self) -> str | None:
         """The choice with the largest main effect, ties broken by the Morris ``mu*`` (None if no choice
-        changes the verdict)."""
-        best = max(self.effects, key=lambda e: (e.main_effect, e.morris_mu_star or 0.0), default=None)
-        return best.name if best is not None and best.main_effect > 0 else None
+        changes the verdict); when several tie on both, the first of :attr:`deciding_choices`."""
+        tied = self.deciding_choices
+        return tied[0] if tied else None
+
+    @property
+    def deciding_choices(self) -> tuple[str, ...]:
+        """Every choice with the largest main effect and, among those, the largest Morris ``mu*`` (to 1e-9):
+        one name when a single choice decides, several when they tie (empty if none changes the verdict)."""
+        def key(e):
+            return (e.main_effect, e.morris_mu_star or 0.0)
+
+        best = max(self.effects, key=key, default=None)
+        if best is None or best.main_effect <= 0:
+            return ()
+        return tuple(e.name for e in self.effects if all(math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+                                                         for a, b in zip(key(e), key(best))))
 
     def summary(self) -> str:
-        """One sentence with the status, the fraction, the deciding axis and the failures."""
-        decide = f"; deciding choice: {self.deciding}" if self.deciding else ""
+        """One sentence with the status, the fraction, the deciding axis (or the tied ones) and the failures."""
+        tied = self.deciding_choices
+        decide = ("" if not tied else f"; deciding choice: {tied[0]}" if len(tied) == 1 else
+                  f"; no single deciding choice (tied: {', '.join(tied)})")
         return (f"{self.claim}: {self.status} (holds in {self.fraction:.0%} of {self.evaluated} runs over the "
                 f"declared choices{decide}; {self.failed} runs failed)")
 

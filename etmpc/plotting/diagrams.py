@@ -210,7 +210,7 @@ def draw_receding_horizon(horizon: int = 6, *, past: int = 3) -> Figure:
     _symbolic_ticks(ax_u, {-past: f"$k-{past}$", -1: "$k-1$", 0: "$k$", 1: "$k+1$", 2: "$k+2$",
                            N - 1: "$k+N-1$", N: "$k+N$"}, steps)
     ax_u.set_xlabel("time step")
-    ax_x.set_title("Model predictive control, the main idea (Fig. 1-1, redrawn, schematic)", fontsize=FONT + 1)
+    ax_x.set_title("Model predictive control, the main idea (redrawn, schematic)", fontsize=FONT + 1)
     return fig
 
 
@@ -249,7 +249,7 @@ def draw_time_triggered_loop() -> Figure:
     """
     fig = _loop("clock: sample and solve the OCP\nat every step $k$ (constant period)",
                 "$x_k$ at\nevery step $k$", event=False)
-    _heading(fig.axes[0], "Time-triggered case (Fig. 1-2, redrawn)")
+    _heading(fig.axes[0], "Time-triggered case (redrawn)")
     return fig
 
 
@@ -264,7 +264,7 @@ def draw_event_triggered_loop() -> Figure:
     """
     fig = _loop("event generator: solve only when the\ncondition on $e = x_k - \\hat x$ fails",
                 "$x_{t_i}$ only at\nthe events $t_i$", event=True)
-    _heading(fig.axes[0], "Event-triggered case (Fig. 1-3, redrawn)")
+    _heading(fig.axes[0], "Event-triggered case (redrawn)")
     return fig
 
 
@@ -272,7 +272,7 @@ def draw_event_triggered_loop() -> Figure:
 
 
 _CHAPTER1 = dict(
-    title="Event-based MPC, the main idea (Fig. 1-4, redrawn, schematic)",
+    title="Event-based MPC, the main idea (redrawn, schematic)",
     t0="$k_0$", t1="$k_1$", t0N="$k_0+N$", t1N="$k_1+N$",
     predicted=r"predicted $\hat x(k\mid k_0)$ (solve at $k_0$)",
     predicted_next=r"predicted $\hat x(k\mid k_1)$ (next solve)",
@@ -288,7 +288,7 @@ _CHAPTER1 = dict(
 )
 
 _CHAPTER3 = dict(
-    title="Event-triggered NMPC problem formulation (Fig. 3-1, redrawn, schematic)",
+    title="Event-triggered NMPC problem formulation (redrawn, schematic)",
     t0="$t_i = k_j$", t1=r"$t_{i+1} = k_{j+\delta_i}$", t0N="$k_{j+N}$", t1N=r"$t_{i+1}+N$",
     predicted=r"predicted $\hat x(k_{j+l}\mid t_i)$ (solid)",
     predicted_next=r"predicted $\hat x(\cdot\mid t_{i+1})$",
@@ -437,7 +437,7 @@ def draw_cost_decrease() -> Figure:
     ax.set_xlabel("time step")
     ax.set_ylabel("cost (no scale)")
     ax.legend(loc="upper right", fontsize=FONT - 1, framealpha=1)
-    ax.set_title("The triggering condition: feasible and optimal cost (Fig. 3-2, redrawn, schematic)",
+    ax.set_title("The triggering condition: feasible and optimal cost (redrawn, schematic)",
                  fontsize=FONT + 1)
     return fig
 
@@ -521,5 +521,5 @@ def draw_agent_team(graph: Mapping[Hashable, Sequence] = DEFAULT_TEAM, *,
             _label(ax, tuple(where), text, fontsize=FONT - 0.5)
     _label(ax, (width / 2, 0.3), r"agent $i$ receives $w^i = \mathrm{col}(x^j,\ j \in G^i)$ (4.4); "
                                  r"an arrow $j \to i$ carries $x^j$", fontsize=FONT)
-    _heading(ax, "Team of agents (Fig. 4-1, redrawn)")
+    _heading(ax, "Team of agents (redrawn)")
     return fig

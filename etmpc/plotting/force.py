@@ -45,7 +45,7 @@ def plot_position_contact(run, p_desired, *, p_e: float | None = None, title: st
         ax.set_ylabel(f"position along ${name}$ [m]")
         ax.legend(fontsize=7, loc="best")
     axes[-1].set_xlabel(_klabel(run))
-    axes[0].set_title(title or "End-effector position (Fig. 9-3)")
+    axes[0].set_title(title or "End-effector position")
     fig.tight_layout()
     return fig
 
@@ -58,7 +58,7 @@ def plot_prediction_errors(run, *, title: str = "") -> plt.Figure:
     ax.semilogy(k, np.maximum(run.actual_error, 1e-16), ls="--", label="actual error $\\|x(k) - x^*(k)\\|$")
     ax.set_xlabel(_klabel(run))
     ax.set_ylabel("error norm [rad, rad/s]")
-    ax.set_title(title or "Predicted and actual state error, gradient NMPC, time-triggered (Fig. 9-4)")
+    ax.set_title(title or "Predicted and actual state error, gradient NMPC, time-triggered")
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
@@ -119,7 +119,7 @@ def plot_force_scheme() -> plt.Figure:
     ax.set_xlim(0, 13.4)
     ax.set_ylim(0, 4)
     ax.axis("off")
-    ax.set_title("Parallel force/position scheme with the gradient NMPC (Fig. 9-1, redrawn)")
+    ax.set_title("Parallel force/position scheme with the gradient NMPC (redrawn)")
     fig.tight_layout()
     return fig
 
@@ -147,7 +147,7 @@ def plot_arm_wall(robot, q_init, q_desired, p_e: float, p_init, p_desired) -> pl
     ax.set_xlim(-0.3, 2.2)
     ax.set_ylim(-0.8, 1.2)
     ax.legend(fontsize=7, loc="lower left")
-    ax.set_title("Two-link arm and the wall (Fig. 9-2, redrawn)")
+    ax.set_title("Two-link arm and the wall (redrawn)")
     fig.tight_layout()
     return fig
 

@@ -61,7 +61,7 @@ def plot_direction_map(survey: PatternSurvey, *, title: str = "") -> Figure:
     nxt = survey.sequences.directions[:, 1, :]
     th1 = np.mod(np.arctan2(nxt[:, 1], nxt[:, 0]), 2 * np.pi)
     labels = np.array(survey.labels)
-    fig = plt.figure(figsize=(11, 4.6), layout="constrained")
+    fig = plt.figure(figsize=(6.9, 3.6), layout="constrained")
     ax0 = fig.add_subplot(1, 2, 1, projection="polar")
     ax1 = fig.add_subplot(1, 2, 2)
     for lab, frac in basins.items():
@@ -108,7 +108,7 @@ def plot_pattern_histogram(survey: PatternSurvey, *, title: str = "", max_bars: 
         rest = sum(v for _, v in items[max_bars - 1:])
         items = items[:max_bars - 1] + [(f"{len(basins) - max_bars + 1} other patterns", rest)]
     col = _colours([k for k, _ in items])
-    fig, (a0, a1) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    fig, (a0, a1) = plt.subplots(1, 2, figsize=(6.9, 3.0), layout="constrained")
     y = np.arange(len(items))
     a0.barh(y, [v for _, v in items], color=[col[k] for k, _ in items])
     a0.set_yticks(y, [_short(k) for k, _ in items], fontsize="x-small")
