@@ -487,14 +487,7 @@ if (HTML_DIR / "book" / "ledger.html").is_file():
 
     def test_ledger_table_filters_and_sorts(browser, base_url, timeout_s):
         """The entries table of the ledger page: the search box, the status menu and a sort (book/_js/ledger.js)."""
-        deadline = Deadline.start(timeout_s)
-        context = _new_context(browser, timeout_s)
-        try:
-            page = context.new_page()
-            requests = RequestTracker().attach(page)
-            page.goto(f"{base_url}/book/ledger.html", wait_until="domcontentloaded", timeout=deadline.remaining_ms())
-            ready = wait_until_ready(page, deadline, requests)
-            assert ready.ok, ready.describe()
+        with _ready_page(browser, base_url, "book/ledger.html", timeout_s, VIEWPORT) as page:
             rows = "table.ledger-entries tbody tr"
             total = page.locator(rows).count()
             assert total > 10
@@ -521,9 +514,8 @@ if (HTML_DIR / "book" / "ledger.html").is_file():
             ids = page.eval_on_selector_all(f"{rows}:not([hidden])", "rs => rs.map(r => r.id)")
             assert ids and all(i.startswith("ledger-ch02-") for i in ids)
             assert "chapter=2" in page.url
-            page.goto(f"{base_url}/book/ledger.html?status=differs&chapter=2", wait_until="domcontentloaded",
-                      timeout=deadline.remaining_ms())
-            page.wait_for_selector(".ledger-filter", timeout=deadline.remaining_ms())
+            page.goto(f"{base_url}/book/ledger.html?status=differs&chapter=2", wait_until="domcontentloaded")
+            page.wait_for_selector(".ledger-filter")
             shown = page.eval_on_selector_all(
                 f"{rows}:not([hidden])", "rs => rs.map(r => [r.id, r.querySelector('.ledger-status').textContent])")
             assert shown and all(i.startswith("ledger-ch02-") and st == "differs" for i, st in shown)
@@ -531,8 +523,6 @@ if (HTML_DIR / "book" / "ledger.html").is_file():
             page.click("table.ledger-summary td.ledger-count-link >> nth=0")
             status = page.eval_on_selector(".ledger-filter select[aria-label='show one status']", "s => s.value")
             assert status and f"status={status}" in page.url
-        finally:
-            context.close()
 
     def test_ledger_layout_full_width_sticky_header_and_cards(browser, base_url, timeout_s):
         """Issue 26: the ledger uses the page's width (no empty right rail), its header stays below the

@@ -252,20 +252,13 @@ def front_matter(repo: Path) -> dict:
     """The cover's text: the book's title and authors (``_config.yml``), the thesis, the commit and its date."""
     import yaml
 
+    from etmpc.analysis.artifacts import _git   # git read as for the sweeps' provenance (and make mutants)
+
     cfg = yaml.safe_load((repo / "_config.yml").read_text(encoding="utf-8"))
-
-    def git(*args: str) -> str | None:
-        try:
-            done = subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=20,
-                                  check=True)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return done.stdout.strip() or None
-
-    commit = git("rev-parse", "--short=12", "HEAD") or "unknown commit"
-    if git("status", "--porcelain", "--untracked-files=no", "--", "book", "etmpc"):
+    commit = _git("rev-parse", "--short=12", "HEAD") or "unknown commit"
+    if _git("status", "--porcelain", "--untracked-files=no", "--", "book", "etmpc"):
         commit += "+changes"
-    date = git("log", "-1", "--format=%cs") or "undated"
+    date = _git("log", "-1", "--format=%cs") or "undated"
     return {"title": str(cfg.get("title", "etmpc-book")),
             "lines": ["An executable, tested companion to A. Eqtami, Event-Based Model Predictive Controllers,",
                       "PhD thesis, National Technical University of Athens, 2013",
